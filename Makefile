@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.bodydesk-setup
 PYTEST_ARGS ?=
 
-.PHONY: setup run test test-engine lint-imports bench clean
+.PHONY: setup run test test-engine lint-imports bench install-desktop package dist clean
 
 setup: $(STAMP)
 
@@ -36,6 +36,26 @@ lint-imports: setup
 bench: setup
 	$(BIN)/bodydesk bench speed
 	$(BIN)/bodydesk bench accuracy
+
+# Desktop entry and icon for the current user (freedesktop menus).
+XDG_DATA_HOME ?= $(HOME)/.local/share
+install-desktop: setup
+	install -d $(XDG_DATA_HOME)/applications $(XDG_DATA_HOME)/icons/hicolor/256x256/apps $(XDG_DATA_HOME)/icons/hicolor/scalable/apps
+	sed 's|^Exec=bodydesk|Exec=$(abspath $(BIN))/bodydesk|' resources/bodydesk.desktop > $(XDG_DATA_HOME)/applications/bodydesk.desktop
+	install -m 644 resources/icons/bodydesk.png $(XDG_DATA_HOME)/icons/hicolor/256x256/apps/bodydesk.png
+	install -m 644 resources/icons/bodydesk.svg $(XDG_DATA_HOME)/icons/hicolor/scalable/apps/bodydesk.svg
+	-command -v update-desktop-database >/dev/null && update-desktop-database $(XDG_DATA_HOME)/applications
+	@echo "installed $(XDG_DATA_HOME)/applications/bodydesk.desktop"
+
+# Wheel and sdist in dist/.
+dist: setup
+	rm -rf dist
+	$(BIN)/python -m build --outdir dist .
+
+# One-folder Linux build with PyInstaller in dist/bodydesk/.
+package: setup
+	$(BIN)/python -m pip install -q 'pyinstaller>=6.10'
+	$(BIN)/pyinstaller --noconfirm --distpath dist --workpath build/pyinstaller packaging/bodydesk.spec
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

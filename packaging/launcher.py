@@ -1,0 +1,7 @@
+"""Entry point of the PyInstaller build."""
+import sys
+
+from app.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

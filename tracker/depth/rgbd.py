@@ -1,0 +1,63 @@
+"""RGB-D depth pass-through: uint16 units * ``depth_scale`` -> metres, 0 -> NaN."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calib import Calibration
+from ..errors import ConfigError
+from ..types import Frame
+from .stereo import DepthResult
+
+
+@dataclass(frozen=True)
+class RGBDOptions:
+    """Depths outside ``[min_depth_m, max_depth_m]`` become NaN (sensor garbage)."""
+
+    min_depth_m: float = 0.0
+    max_depth_m: float = float("inf")
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.min_depth_m < self.max_depth_m):
+            raise ConfigError(f"rgbd options: need 0 <= min_depth_m < max_depth_m, got "
+                              f"{self.min_depth_m}, {self.max_depth_m}")
+
+
+def depth_units_to_m(depth: np.ndarray, depth_scale: float, min_depth_m: float = 0.0,
+                     max_depth_m: float = float("inf")) -> np.ndarray:
+    """uint16 depth in units of ``depth_scale`` -> float32 metres; 0 and out-of-range -> NaN."""
+    z = depth.astype(np.float32) * np.float32(depth_scale)
+    bad = depth == 0
+    if min_depth_m > 0:
+        bad |= z < min_depth_m
+    if np.isfinite(max_depth_m):
+        bad |= z > max_depth_m
+    z[bad] = np.nan
+    return z
+
+
+class RGBDDepth:
+    """Depth stage for RGB-D frames (depth already registered to colour)."""
+
+    def __init__(self, calibration: Calibration, options: RGBDOptions | None = None) -> None:
+        if calibration.depth_scale is None or not calibration.depth_scale > 0:
+            raise ConfigError("RGB-D depth needs a calibration with a positive depth_scale")
+        self.calibration = calibration
+        self.options = options or RGBDOptions()
+
+    def process(self, frame: Frame) -> DepthResult:
+        t0 = time.perf_counter()
+        h, w = frame.color.shape[:2]
+        if frame.depth is None:
+            return DepthResult(depth_m=np.full((h, w), np.nan, np.float32),
+                               message="RGB-D frame without a depth image")
+        if frame.depth.shape[:2] != (h, w) or frame.depth.ndim != 2:
+            return DepthResult(depth_m=np.full((h, w), np.nan, np.float32),
+                               message=f"depth image {frame.depth.shape} does not match the "
+                                       f"colour image {w}x{h}")
+        z = depth_units_to_m(frame.depth, float(self.calibration.depth_scale),
+                             self.options.min_depth_m, self.options.max_depth_m)
+        return DepthResult(depth_m=z, timings_ms={"depth": (time.perf_counter() - t0) * 1e3})

@@ -66,6 +66,9 @@ class StereoOptions:
     pre_filter_cap: int = 31
     texture_threshold: int = 10  # BM only
     pad_left: bool = True  # pad the left border so that it gets disparities too
+    refine_window: int = 9  # sub-pixel refinement (1D Lucas-Kanade) window, px; 0 disables
+    refine_sigma: float = 0.8  # Gaussian pre-smoothing for the refinement, px
+    refine_max_step: float = 0.75  # a refinement step larger than this (px) is not applied
     alpha: float = 0.0  # stereoRectify's free scaling (0 = only valid pixels, 1 = all pixels)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
 
@@ -106,6 +109,10 @@ class StereoOptions:
             bad("texture_threshold must be >= 0")
         if not (-1.0 <= self.alpha <= 1.0):
             bad(f"alpha must be in [-1, 1] (-1 = OpenCV's default), got {self.alpha}")
+        if self.refine_window < 0 or (self.refine_window and self.refine_window % 2 == 0):
+            bad(f"refine_window must be 0 (off) or a positive odd number, got {self.refine_window}")
+        if self.refine_sigma < 0 or self.refine_max_step <= 0:
+            bad("refine_sigma must be >= 0 and refine_max_step > 0")
         if self.num_threads is not None and self.num_threads < 0:
             bad("num_threads must be >= 0")
 
@@ -209,6 +216,37 @@ def lr_consistency(d_left: np.ndarray, d_right: np.ndarray, max_diff: float) -> 
     return ok
 
 
+def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, window: int,
+                    sigma: float, max_step: float) -> np.ndarray:
+    """One Gauss-Newton (1D Lucas-Kanade) step on each valid disparity.
+
+    SGBM's and BM's parabola fit pulls disparities towards whole pixels ("pixel locking"), a bias
+    of up to ~0.25 px that a region's median does not average away. Minimising
+    ``sum_window (L(x) - R(x - d - delta))^2`` over ``delta`` removes it; steps larger than
+    ``max_step`` (occlusions, edges, no texture) are not applied.
+    """
+    lf = left.astype(np.float32)
+    rf = right.astype(np.float32)
+    if sigma > 0:
+        lf = cv2.GaussianBlur(lf, (0, 0), sigma)
+        rf = cv2.GaussianBlur(rf, (0, 0), sigma)
+    grad = cv2.Sobel(rf, cv2.CV_32F, 1, 0, ksize=3, scale=1.0 / 8.0)
+    h, w = disparity.shape
+    valid = np.isfinite(disparity)
+    d0 = np.where(valid, disparity, np.float32(0)).astype(np.float32)
+    mx = np.arange(w, dtype=np.float32)[None, :] - d0
+    my = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)).copy()
+    rw = cv2.remap(rf, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    gw = cv2.remap(grad, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    num = cv2.boxFilter(gw * (rw - lf), -1, (window, window))
+    den = cv2.boxFilter(gw * gw, -1, (window, window))
+    step = num / (den + np.float32(1e-3))
+    keep = np.abs(step) <= max_step
+    out = np.where(keep, d0 + step, d0)
+    out[~valid] = np.nan
+    return out
+
+
 def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
                       options: StereoOptions | None = None, *, matcher=None) -> np.ndarray:
     """Left-view disparity of an already rectified pair, float32 pixels, NaN = invalid.
@@ -232,6 +270,9 @@ def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
         matcher = make_matcher(options, min_d, num_d)
     raw = _match(lg, rg, matcher, min_d, num_d, options.pad_left)
     d = fixed_to_float(raw, min_d)
+    if options.refine_window:
+        d = refine_subpixel(d, lg, rg, options.refine_window, options.refine_sigma,
+                            options.refine_max_step)
     if options.lr_check == "full":
         rraw = _match(cv2.flip(rg, 1), cv2.flip(lg, 1), matcher, min_d, num_d, options.pad_left)
         dr = cv2.flip(fixed_to_float(rraw, min_d), 1)

@@ -1,0 +1,287 @@
+"""Each recogniser on scripted 3D tracks with known gestures, including near-misses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tracker.errors import ConfigError
+from tracker.gestures import GestureOptions, GestureRecognizer, OneEuroParams
+from tracker.gestures.body import BodySample
+from tracker.gestures.filters import OneEuroFilter
+from tracker.gestures.synthetic import Script
+from tracker.types import JOINTS, JointEstimate, Status, TrackResult
+
+
+def run(script: Script, noise: float = 0.005, seed: int = 7, options=None, setup=None):
+    rec = GestureRecognizer(options)
+    if setup:
+        setup(rec)
+    events = []
+    for s in script.samples(noise, np.random.default_rng(seed)):
+        events += rec.process_sample(s)
+    return events, rec
+
+
+def names(events):
+    return [(e.name, e.hand) for e in events]
+
+
+@pytest.mark.parametrize("hand", ["left", "right"])
+@pytest.mark.parametrize("name,dist", [("swipe_left", 0.36), ("swipe_right", 0.36),
+                                       ("swipe_up", 0.34), ("swipe_down", 0.34),
+                                       ("push", 0.26), ("pull", 0.24)])
+def test_each_stroke_fires_once_with_its_hand(name, dist, hand):
+    s = Script().engage(hand).stroke(name, hand, dist)
+    events, rec = run(s)
+    assert names(events) == [(name, hand)]
+    e = events[0]
+    label = s.labels[0]
+    assert label.start <= e.frame_index <= label.end + 5  # within 150 ms of the end
+    assert e.params["distance"] >= (0.3 if name.startswith("swipe") else 0.2)
+    assert 0.5 <= e.confidence <= 1.0 and e.params["speed"] > 0
+
+
+def test_swipe_left_is_the_users_own_left_camera_plus_x():
+    s = Script().engage("right")
+    s.shift(0.4, right=[0.35, 0, 0])  # camera +x = the user's own left
+    s.hold(1.0)
+    events, _ = run(s)
+    assert names(events) == [("swipe_left", "right")]
+
+
+@pytest.mark.parametrize("what", ["small", "slow_drift", "diagonal", "fast_but_short"])
+def test_stroke_near_misses_fire_nothing(what):
+    s = Script().engage("right")
+    if what == "small":
+        s.stroke("swipe_left", "right", 0.22)
+    elif what == "slow_drift":
+        s.shift(2.5, right=[0.45, 0, 0]).hold(1.0)
+    elif what == "diagonal":
+        s.shift(0.4, right=[0.3, -0.25, 0]).hold(1.0)
+    else:
+        s.stroke("push", "right", 0.15, duration=0.2)
+    events, rec = run(s)
+    assert rec.engaged
+    assert events == []
+
+
+def test_reaching_for_a_cup_while_not_engaged_fires_nothing():
+    s = Script()
+    s.hold(0.5)
+    cup = s.body.torso + np.array([-0.25, 0.25, -0.45])  # forward and low, on the desk
+    s.move(0.7, right=cup).hold(0.8).move(0.7, right=s.body.rest("right")).hold(1.0)
+    # ordinary arm movement at the side too
+    s.shift(0.4, left=[0.0, -0.35, 0]).shift(0.4, left=[0, 0.35, 0]).hold(1.0)
+    events, rec = run(s)
+    assert not rec.engaged
+    assert events == []
+
+
+def test_gestures_before_engaging_do_not_fire_and_do_not_leak_later():
+    s = Script().stroke("swipe_left", "right", 0.36).engage("right").hold(1.0)
+    events, rec = run(s)
+    assert rec.engaged and events == []
+
+
+def test_the_way_back_after_a_swipe_is_not_a_swipe():
+    s = Script().engage("right").stroke("swipe_left", "right", 0.4, back=0.35)
+    events, _ = run(s)
+    assert names(events) == [("swipe_left", "right")]
+
+
+def test_raise_hand_fires_once_and_is_not_a_swipe_up():
+    s = Script().engage("right").raise_hand("right", hold=1.2)
+    events, _ = run(s)
+    assert names(events) == [("raise_hand", "right")]
+
+
+def test_a_brief_raise_is_not_raise_hand():
+    s = Script().engage("right").raise_hand("right", hold=0.0)
+    events, _ = run(s)
+    assert "raise_hand" not in [e.name for e in events]
+
+
+@pytest.mark.parametrize("hand", ["left", "right"])
+def test_wave_fires_once(hand):
+    s = Script().engage(hand).wave(hand, amplitude=0.12, swings=6)
+    events, _ = run(s)
+    assert names(events) == [("wave", hand)]
+
+
+def test_a_tiny_wave_is_not_a_wave():
+    s = Script().engage("right").wave("right", amplitude=0.035, swings=6)
+    events, _ = run(s, noise=0.003)
+    assert events == []
+
+
+@pytest.mark.parametrize("name", ["spread", "pinch", "clap"])
+def test_two_hand_gestures(name):
+    s = Script().engage("right").two_hands(name, change=0.36)
+    events, _ = run(s)
+    assert names(events) == [(name, "both")]
+    e = events[0]
+    assert s.labels[0].start <= e.frame_index <= s.labels[0].end + 5
+
+
+def test_one_hand_swipe_is_not_a_spread():
+    s = Script().engage("right").move(1.0, left=Script().body.front("left")).hold(1.0)
+    s.stroke("swipe_left", "left", 0.36)
+    events, _ = run(s)
+    assert names(events) == [("swipe_left", "left")]
+
+
+def test_small_two_hand_change_is_not_a_pinch():
+    s = Script().engage("right").two_hands("pinch", change=0.18)
+    events, _ = run(s)
+    assert events == []
+
+
+def test_disengage_when_the_hands_drop_and_when_the_person_leaves():
+    s = Script().engage("right")
+    s.move(0.6, right=s.body.rest("right")).hold(1.5)
+    events, rec = run(s)
+    assert not rec.engaged and "dropped" in rec.engagement.reason
+    s2 = Script().engage("right").leave(1.0)
+    _, rec2 = run(s2)
+    assert not rec2.engaged and "left" in rec2.engagement.reason
+    # after dropping, a swipe at the side fires nothing
+    s.shift(0.4, right=[0.36, 0, 0]).hold(1.0)
+    events, _ = run(s)
+    assert events == []
+
+
+def test_lock_toggle_blocks_everything():
+    s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+    events, rec = run(s, setup=lambda r: r.set_locked(True))
+    assert events == [] and rec.engagement.locked and not rec.engaged
+    events, rec = run(s, options=GestureOptions(engage_mode="always"),
+                      setup=lambda r: r.toggle_lock())
+    assert events == []
+
+
+def test_engage_mode_always_and_raise_hand():
+    s = Script().stroke("swipe_left", "right", 0.36)
+    events, _ = run(s, options=GestureOptions(engage_mode="always"))
+    assert names(events) == [("swipe_left", "right")]
+    s = Script().raise_hand("left", rest=0.0).move(0.6, right=Script().body.front("right")).hold(0.5)
+    s.stroke("swipe_left", "right", 0.36)
+    events, rec = run(s, options=GestureOptions(engage_mode="raise_hand"))
+    assert names(events) == [("swipe_left", "right")]  # the engage gesture is not an action
+
+
+def test_disabled_and_sensitivity():
+    s = Script().engage("right").stroke("swipe_left", "right", 0.22)
+    events, _ = run(s, options=GestureOptions(sensitivity={"swipe_left": 1.6}))
+    assert names(events) == [("swipe_left", "right")]
+    s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+    events, _ = run(s, options=GestureOptions(disabled=frozenset({"swipe_left"})))
+    assert events == []
+
+
+def test_tracking_glitch_and_missing_joints_fire_nothing():
+    s = Script().engage("right").hold(3.0)
+    samples = s.samples(0.005, np.random.default_rng(3))
+    rec = GestureRecognizer()
+    events = []
+    for i, smp in enumerate(samples):
+        j = dict(smp.joints)
+        if 60 <= i < 64:  # the hand jumps 0.5 m for four frames (a wrong blob)
+            j["right_hand"] = j["right_hand"] + np.array([0.5, 0.0, 0.0])
+        if 80 <= i < 83:
+            j["right_hand"] = None
+        if 90 <= i < 92:
+            j["torso"] = None
+        events += rec.process_sample(BodySample(smp.frame_index, smp.t, True, j))
+    assert events == [] and rec.engaged
+
+
+def _result(s: BodySample, conf: float, status=Status.TRACKING) -> TrackResult:
+    joints = {n: (None if s.get(n) is None else
+                  JointEstimate((0.0, 0.0), tuple(s.get(n)), conf)) for n in JOINTS}
+    return TrackResult(s.frame_index, s.t, status, joints)
+
+
+def test_track_results_use_xyz_and_ignore_low_confidence():
+    s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+    samples = s.samples(0.004, np.random.default_rng(2))
+    rec = GestureRecognizer()
+    ev = [e for smp in samples for e in rec.process(_result(smp, 0.9))]
+    assert names(ev) == [("swipe_left", "right")]
+    rec = GestureRecognizer()
+    ev = [e for smp in samples for e in rec.process(_result(smp, 0.1))]
+    assert ev == [] and not rec.engaged
+    rec = GestureRecognizer()
+    ev = [e for smp in samples for e in rec.process(_result(smp, 0.9, Status.NO_PERSON))]
+    assert ev == []
+
+
+def _pointer_script(still: float = 2.0):
+    s = Script().engage("right")
+    s.move(0.5, right=s.body.shoulder("right") + np.array([0.1, 0.1, -0.3]))
+    s.hold(still)
+    return s
+
+
+def test_pointer_held_still_has_low_jitter_and_maps_the_users_right_to_screen_right():
+    s = _pointer_script(2.0)
+    s.shift(0.6, right=[-0.2, 0, 0]).hold(0.5)  # towards the user's right
+    rec = GestureRecognizer()
+    rec.set_pointer_mode(True)
+    xs, raw, t = [], [], []
+    for smp in s.samples(0.006, np.random.default_rng(5)):
+        rec.process_sample(smp)
+        p = rec.pointer
+        if p.x is not None:
+            xs.append((p.x, p.y))
+            raw.append((p.raw_x, p.raw_y))
+            t.append(smp.t)
+    xs, raw, t = np.array(xs), np.array(raw), np.array(t)
+    still = (t > s.t - 3.0) & (t < s.t - 1.3)
+    assert xs[still].std(axis=0).max() < 0.5 * raw[still].std(axis=0).max()
+    assert abs(xs[still, 0].mean() - 0.5) < 0.1 and abs(xs[still, 1].mean() - 0.5) < 0.1
+    assert xs[-1, 0] > xs[still, 0].mean() + 0.2  # moved right on screen
+    assert 0.0 < rec.pointer.latency_ms < 200.0
+
+
+def test_dwell_click_and_push_click():
+    s = _pointer_script(1.6)
+    events, rec = run(s, noise=0.002, setup=lambda r: r.set_pointer_mode(True))
+    assert [e.name for e in events] == ["dwell_click"]
+    assert 0.3 < events[0].params["x"] < 0.7
+    s = _pointer_script(0.5)
+    s.shift(0.2, right=[0, 0, -0.12]).hold(0.3)
+    events, _ = run(s, noise=0.002, options=GestureOptions(dwell_s=5.0),
+                    setup=lambda r: r.set_pointer_mode(True))
+    assert [e.name for e in events] == ["push_click"]
+    # with the pointer off, neither fires
+    events, _ = run(s, noise=0.002)
+    assert [e.name for e in events] == []
+
+
+def test_options_are_validated():
+    with pytest.raises(ConfigError, match="swipe_distance"):
+        GestureOptions(swipe_distance=-1)
+    with pytest.raises(ConfigError, match="engage_mode"):
+        GestureOptions(engage_mode="dance")
+    with pytest.raises(ConfigError, match="unknown gesture"):
+        GestureOptions(disabled=frozenset({"moonwalk"}))
+    with pytest.raises(ConfigError, match="sensitivity"):
+        GestureOptions(sensitivity={"swipe_left": 100})
+    with pytest.raises(ConfigError, match="min_cutoff"):
+        OneEuroParams(min_cutoff=0)
+
+
+def test_one_euro_filter_reduces_jitter_and_reports_its_lag():
+    rng = np.random.default_rng(0)
+    t = np.arange(300) / 30.0
+    f = OneEuroFilter(OneEuroParams(1.0, 0.5, 1.0))
+    still = [f(np.array([rng.normal(0, 0.01)]), ti)[0] for ti in t[:150]]
+    assert np.std(still[30:]) < 0.5 * 0.01
+    for ti in t[150:]:
+        f(np.array([(ti - t[150]) * 0.5]), ti)  # a ramp
+    assert 0.005 < f.lag_s < 0.3
+    f2 = OneEuroFilter(OneEuroParams(5.0, 0.5, 1.0))
+    for ti in t[150:]:
+        f2(np.array([(ti - t[150]) * 0.5]), ti)
+    assert f2.lag_s < f.lag_s  # a higher cutoff lags less

@@ -1,0 +1,166 @@
+"""Every threshold of the gesture recognisers, in one frozen, validated dataclass.
+
+All distances are metres on the tracked 3D joints, all times seconds. The defaults follow the
+shared vocabulary (``docs/gesture-vocabulary.md``): the recognisers fire at or above the
+thresholds the studio scripts its gestures clearly above, and the margins (settling, return
+suppression, noise guards) were chosen by measurement with ``bodydesk bench gestures`` (see
+``docs/gestures.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from ..errors import ConfigError
+
+#: One-hand strokes (fire per hand).
+STROKES: tuple[str, ...] = ("swipe_left", "swipe_right", "swipe_up", "swipe_down", "push", "pull")
+#: Gestures of one hand.
+HAND_GESTURES: tuple[str, ...] = STROKES + ("raise_hand", "wave")
+#: Gestures of both hands (``hand == "both"``).
+TWO_HAND_GESTURES: tuple[str, ...] = ("spread", "pinch", "clap")
+#: Events of the continuous pointer (only while pointer mode is on).
+POINTER_EVENTS: tuple[str, ...] = ("dwell_click", "push_click")
+#: Every event name a profile may bind.
+GESTURE_NAMES: tuple[str, ...] = HAND_GESTURES + TWO_HAND_GESTURES + POINTER_EVENTS
+
+ENGAGE_MODES: tuple[str, ...] = ("pose", "raise_hand", "wave", "always")
+HANDS: tuple[str, ...] = ("left", "right")
+
+
+@dataclass(frozen=True)
+class OneEuroParams:
+    """Parameters of a One Euro filter (Casiez et al. 2012): cutoffs in Hz."""
+
+    min_cutoff: float = 1.0
+    beta: float = 0.5
+    d_cutoff: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v)) or v < 0 or (
+                    f.name != "beta" and v <= 0):
+                raise ConfigError(f"one-euro filter: {f.name} must be a positive number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class GestureOptions:
+    """Thresholds of :class:`~tracker.gestures.GestureRecognizer`.
+
+    Per-gesture ``sensitivity`` divides that gesture's distance threshold (2.0 = half the
+    distance); ``disabled`` gestures never fire.
+    """
+
+    # --- input guards
+    min_confidence: float = 0.3  # joints below this are treated as missing
+    max_hand_speed: float = 6.0  # m/s; a faster jump between frames is a tracking glitch
+    smoothing: OneEuroParams = OneEuroParams(min_cutoff=3.0, beta=1.0, d_cutoff=1.0)
+    history_s: float = 2.5
+
+    # --- strokes: swipes, push, pull
+    swipe_distance: float = 0.30
+    push_distance: float = 0.20
+    stroke_max_s: float = 0.6
+    off_axis_ratio: float = 0.5  # the other axes must move less than this fraction
+    settle_window_s: float = 0.1  # a hand has settled when it moved less than ...
+    settle_distance: float = 0.03  # ... this much during the settle window
+    pending_max_s: float = 0.5  # a deferred stroke fires at the latest this long after crossing
+    return_window_s: float = 0.8  # an opposite stroke starting this soon after settling is the way back
+    two_hand_ratio: float = 0.5  # the other hand moving oppositely this much: a two-hand gesture
+
+    # --- raise_hand and wave
+    raise_height: float = 0.10  # above the head's centre
+    raise_hold_s: float = 0.5
+    wave_amplitude: float = 0.08  # each swing between reversals
+    wave_reversals: int = 3
+    wave_window_s: float = 2.0
+
+    # --- two hands
+    spread_distance: float = 0.25
+    two_hand_max_s: float = 0.8
+    two_hand_min_share: float = 0.25  # each hand contributes at least this share of the change
+    two_hand_off_axis: float = 1.0  # each hand's motion across the hands' line / along it
+    two_hand_min_height: float = -0.10  # both hands no lower than this below the torso's centre
+    clap_distance: float = 0.12
+    clap_from: float = 0.30
+    clap_max_s: float = 0.5
+
+    # --- engagement
+    engage_mode: str = "pose"
+    engage_forward: float = 0.25  # hand in front of the torso by this much ...
+    engage_hold_s: float = 0.5  # ... for this long
+    engage_min_height: float = -0.05  # and no lower than this below the torso's centre
+    engage_max_speed: float = 0.6  # and roughly still (m/s over the hold)
+    disengage_drop_s: float = 1.0  # both hands below the torso's centre this long
+    person_lost_s: float = 0.3
+
+    # --- pointer
+    pointer_hand: str = "right"
+    pointer_box_width: float = 1.6  # in shoulder widths
+    pointer_box_aspect: float = 0.75  # height / width
+    pointer_box_forward: float = 0.30  # box centre in front of the shoulder (m)
+    pointer_box_down: float = 0.10  # box centre below the shoulder (m)
+    pointer_box_inward: float = 0.10  # box centre towards the body's midline (m)
+    pointer_filter: OneEuroParams = OneEuroParams(min_cutoff=1.0, beta=2.0, d_cutoff=1.0)
+    dwell_radius: float = 0.03  # normalised screen units
+    dwell_s: float = 1.0
+    push_click_distance: float = 0.08
+    push_click_max_s: float = 0.35
+    pointer_suppresses_gestures: bool = True
+
+    # --- per gesture
+    disabled: frozenset[str] = frozenset()
+    sensitivity: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sensitivity", MappingProxyType(dict(self.sensitivity)))
+        object.__setattr__(self, "disabled", frozenset(self.disabled))
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or f.name in ("disabled", "sensitivity", "smoothing",
+                                                  "pointer_filter", "engage_mode",
+                                                  "pointer_hand"):
+                continue
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"gesture options: {f.name} must be a finite number, got {v!r}")
+            if f.name not in ("engage_min_height", "two_hand_min_height") and v < 0:
+                raise ConfigError(f"gesture options: {f.name} must not be negative, got {v!r}")
+        for name in ("stroke_max_s", "settle_window_s", "raise_hold_s", "wave_window_s",
+                     "two_hand_max_s", "clap_max_s", "engage_hold_s", "swipe_distance",
+                     "push_distance", "spread_distance", "max_hand_speed", "history_s"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"gesture options: {name} must be positive")
+        if self.history_s < max(self.stroke_max_s, self.wave_window_s, self.two_hand_max_s):
+            raise ConfigError("gesture options: history_s must cover the longest gesture window")
+        if self.engage_mode not in ENGAGE_MODES:
+            raise ConfigError(f"gesture options: engage_mode must be one of "
+                              f"{', '.join(ENGAGE_MODES)}, got {self.engage_mode!r}")
+        if self.pointer_hand not in HANDS:
+            raise ConfigError(f"gesture options: pointer_hand must be left or right, "
+                              f"got {self.pointer_hand!r}")
+        for name in self.disabled:
+            if name not in GESTURE_NAMES:
+                raise ConfigError(f"gesture options: unknown gesture {name!r} in disabled")
+        for name, s in self.sensitivity.items():
+            if name not in GESTURE_NAMES:
+                raise ConfigError(f"gesture options: unknown gesture {name!r} in sensitivity")
+            if not isinstance(s, (int, float)) or not (0.1 <= s <= 10):
+                raise ConfigError(f"gesture options: sensitivity of {name} must be between "
+                                  f"0.1 and 10, got {s!r}")
+        if self.clap_distance >= self.clap_from:
+            raise ConfigError("gesture options: clap_distance must be below clap_from")
+
+    def gain(self, name: str) -> float:
+        """The sensitivity of ``name`` (1.0 unless set)."""
+        return float(self.sensitivity.get(name, 1.0))
+
+    def enabled(self, name: str) -> bool:
+        return name not in self.disabled
+
+    def with_changes(self, **changes: Any) -> "GestureOptions":
+        """A validated copy with some fields replaced (e.g. from the GUI's sliders)."""
+        return replace(self, **changes)

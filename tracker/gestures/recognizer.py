@@ -1,0 +1,677 @@
+"""Gesture recognition on the tracked 3D body: strokes, raise, wave, two-hand gestures, a
+pointer and engagement.
+
+``GestureRecognizer(options).process(result)`` takes one :class:`~tracker.types.TrackResult` (or
+:meth:`process_sample` one :class:`~tracker.gestures.body.BodySample`) per frame and returns the
+:class:`~tracker.types.GestureEvent` objects recognised on that frame. Only the metric ``xyz`` of
+the joints is used. Events are emitted only while the user is engaged (see :class:`Engagement`);
+the recognisers keep running while disengaged so that a motion begun before engaging is consumed
+and cannot fire later.
+
+How each gesture is decided (thresholds are :class:`~tracker.gestures.options.GestureOptions`):
+
+- strokes (swipes, push, pull): the hand's displacement from any sample of the last
+  ``stroke_max_s`` reaches the distance along one user axis with the other axes below
+  ``off_axis_ratio`` of it. It fires at that crossing (mid-motion: low latency), then the hand is
+  "busy" until it settles; an opposite stroke within ``return_window_s`` of settling is the way
+  back and is suppressed, as is a swipe_down that starts above the head (lowering a raised hand)
+  and a lateral swipe while the other hand moves the opposite way (a two-hand gesture).
+  ``swipe_up`` waits for the hand to settle: if it settled above the head it was a raise.
+- raise_hand: the hand ``raise_height`` above the head's centre for ``raise_hold_s``;
+- wave: a hand above the shoulder line reverses its lateral motion ``wave_reversals`` times,
+  each swing at least ``wave_amplitude``, within ``wave_window_s``; lateral swipes of a waving
+  hand are suppressed;
+- spread / pinch: the distance between the hands changes by ``spread_distance`` within
+  ``two_hand_max_s``, both hands contributing; a pinch waits for settling because it may be a
+  clap;
+- clap: the hands come within ``clap_distance`` from ``clap_from`` apart within ``clap_max_s``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..types import GestureEvent, TrackResult
+from .body import BodySample, to_user
+from .filters import OneEuroFilter
+from .options import HANDS, GestureOptions
+
+# stroke name -> (user axis index, sign); axes: 0 = user's left, 1 = up, 2 = towards the camera
+_STROKE_AXES: dict[str, tuple[int, int]] = {
+    "swipe_left": (0, 1), "swipe_right": (0, -1), "swipe_up": (1, 1), "swipe_down": (1, -1),
+    "push": (2, 1), "pull": (2, -1),
+}
+_OPPOSITE = {"swipe_left": "swipe_right", "swipe_right": "swipe_left", "swipe_up": "swipe_down",
+             "swipe_down": "swipe_up", "push": "pull", "pull": "push", "spread": "pinch",
+             "pinch": "spread", "clap": "spread"}
+_LATERAL = ("swipe_left", "swipe_right")
+
+
+# ----------------------------------------------------------------------------- pure functions
+def best_stroke(times: np.ndarray, pos_user: np.ndarray, opts: GestureOptions
+                ) -> tuple[str, float, float, int] | None:
+    """The strongest stroke ending at the last sample: (name, distance, duration, start index).
+
+    ``times`` (N,), ``pos_user`` (N, 3) in the user's axes (left, up, towards).
+    """
+    if len(times) < 2:
+        return None
+    first = int(np.searchsorted(times, times[-1] - opts.stroke_max_s, side="left"))
+    d = pos_user[-1] - pos_user[first:-1]  # (M, 3) displacement from each start to now
+    if len(d) == 0:
+        return None
+    best: tuple[str, float, float, int] | None = None
+    best_score = 0.0
+    for name, (axis, sign) in _STROKE_AXES.items():
+        thr = (opts.swipe_distance if name.startswith("swipe") else opts.push_distance)
+        thr /= opts.gain(name)
+        comp = sign * d[:, axis]
+        others = np.max(np.abs(np.delete(d, axis, axis=1)), axis=1)
+        ok = (comp >= thr) & (others < opts.off_axis_ratio * comp)
+        if not np.any(ok):
+            continue
+        k = int(np.argmax(np.where(ok, comp, -np.inf)))
+        score = float(comp[k] / thr)
+        if score > best_score:
+            best_score = score
+            best = (name, float(comp[k]), float(times[-1] - times[first + k]), first + k)
+    return best
+
+
+def settled(times: np.ndarray, pos: np.ndarray, window: float, distance: float) -> bool:
+    """True when every sample of the last ``window`` seconds is within ``distance`` of the last."""
+    if len(times) < 2 or times[-1] - times[0] < window:
+        return False
+    first = int(np.searchsorted(times, times[-1] - window, side="left"))
+    if first >= len(times) - 1:
+        return False
+    return bool(np.max(np.linalg.norm(pos[first:] - pos[-1], axis=-1)) < distance)
+
+
+def _confidence(ratio: float) -> float:
+    """1.0 well above threshold, 0.5 just at it."""
+    return float(np.clip(0.5 + (ratio - 1.0), 0.5, 1.0))
+
+
+# ----------------------------------------------------------------------------- state
+@dataclass
+class _Wave:
+    direction: int = 0
+    extremum: float = 0.0
+    lo: float = np.inf
+    hi: float = -np.inf
+    reversals: deque = field(default_factory=deque)
+    fired: bool = False
+
+    def reset(self) -> None:
+        self.direction, self.extremum, self.lo, self.hi = 0, 0.0, np.inf, -np.inf
+        self.reversals.clear()
+
+
+@dataclass
+class _Hand:
+    name: str
+    filt: OneEuroFilter
+    times: deque = field(default_factory=deque)
+    pos: deque = field(default_factory=deque)  # smoothed camera-frame positions
+    last_raw: np.ndarray | None = None
+    last_t: float | None = None
+    busy: bool = False
+    busy_since: float = 0.0
+    pending: tuple[str, float, float, float, int] | None = None  # name, dist, dur, t, frame
+    last_stroke: str | None = None
+    last_settle_t: float = -np.inf
+    raise_since: float | None = None
+    raise_fired: bool = False
+    wave: _Wave = field(default_factory=_Wave)
+    forward_since: float | None = None
+    low_since: float | None = None
+
+    def clear(self) -> None:
+        self.times.clear()
+        self.pos.clear()
+        self.filt.reset()
+        self.last_raw = None
+        self.busy = False
+        self.pending = None
+        self.wave.reset()
+        self.forward_since = self.low_since = None
+        self.raise_since, self.raise_fired = None, False
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.fromiter(self.times, float, len(self.times)), np.array(self.pos).reshape(-1, 3)
+
+    @property
+    def current(self) -> np.ndarray | None:
+        return self.pos[-1] if self.pos else None
+
+
+@dataclass(frozen=True)
+class EngagementState:
+    engaged: bool
+    locked: bool
+    mode: str
+    reason: str  # one human sentence: why the state is what it is
+    progress: float = 0.0  # 0..1 towards engaging (pose held this fraction of the hold time)
+
+
+@dataclass(frozen=True)
+class PointerState:
+    """The continuous pointer: normalised screen coordinates (0..1, origin top-left)."""
+
+    active: bool
+    hand: str
+    x: float | None = None
+    y: float | None = None
+    raw_x: float | None = None
+    raw_y: float | None = None
+    in_box: bool = False
+    latency_ms: float = 0.0  # the lag the One Euro filter adds, measured while moving
+    dwell_progress: float = 0.0
+
+
+class GestureRecognizer:
+    """Recognises gestures frame by frame; see the module documentation."""
+
+    def __init__(self, options: GestureOptions | None = None) -> None:
+        self.options = options or GestureOptions()
+        self._hands = {h: _Hand(h, OneEuroFilter(self.options.smoothing)) for h in HANDS}
+        self._pair: deque = deque()  # (t, left xyz, right xyz)
+        self._two_busy = False
+        self._two_pending: tuple[str, float, float, float, int, dict] | None = None
+        self._two_last: str | None = None
+        self._two_last_t = -np.inf
+        self._engaged = self.options.engage_mode == "always"
+        self._locked = False
+        self._reason = ("always engaged (engage_mode = always)" if self._engaged
+                        else "not engaged yet: hold a hand in front of your chest")
+        self._progress = 0.0
+        self._lost_since: float | None = None
+        self._pointer_active = False
+        self._pointer_filter = OneEuroFilter(self.options.pointer_filter)
+        self._pointer = PointerState(False, self.options.pointer_hand)
+        self._dwell_anchor: tuple[float, float, float] | None = None  # x, y, t
+        self._dwell_fired = False
+        self._click_armed = True
+        self._cursor_hist: deque = deque()  # (t, x, y)
+        self.transitions: list[str] = []  # engagement changes during the last process() call
+
+    # ------------------------------------------------------------------ control (engine thread)
+    def set_options(self, options: GestureOptions) -> None:
+        """Replace the thresholds; filters keep their state but use the new parameters."""
+        self.options = options
+        for h in self._hands.values():
+            h.filt.params = options.smoothing
+        self._pointer_filter.params = options.pointer_filter
+        if options.engage_mode == "always" and not self._locked:
+            self._set_engaged(True, "always engaged (engage_mode = always)")
+
+    def set_locked(self, locked: bool) -> None:
+        """The lock toggle: while locked nothing fires, whatever the pose."""
+        self._locked = bool(locked)
+        if locked:
+            self._set_engaged(False, "locked: unlock to use gestures")
+        elif self.options.engage_mode == "always":
+            self._set_engaged(True, "always engaged (engage_mode = always)")
+        else:
+            self._reason = "unlocked: hold a hand in front of your chest to engage"
+
+    def toggle_lock(self) -> bool:
+        self.set_locked(not self._locked)
+        return self._locked
+
+    def set_pointer_mode(self, active: bool) -> None:
+        self._pointer_active = bool(active)
+        self._pointer_filter.reset()
+        self._dwell_anchor = None
+        self._pointer = PointerState(self._pointer_active, self.options.pointer_hand)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def engaged(self) -> bool:
+        return self._engaged
+
+    @property
+    def engagement(self) -> EngagementState:
+        return EngagementState(self._engaged, self._locked, self.options.engage_mode,
+                               self._reason, self._progress)
+
+    @property
+    def pointer(self) -> PointerState:
+        return self._pointer
+
+    # ------------------------------------------------------------------ processing
+    def process(self, result: TrackResult) -> tuple[GestureEvent, ...]:
+        return self.process_sample(
+            BodySample.from_track_result(result, self.options.min_confidence))
+
+    def process_sample(self, s: BodySample) -> tuple[GestureEvent, ...]:
+        o = self.options
+        self.transitions = []
+        torso, head = s.get("torso"), s.get("head")
+        if not s.person or torso is None:
+            if self._lost_since is None:
+                self._lost_since = s.t
+            if s.t - self._lost_since >= o.person_lost_s:
+                for h in self._hands.values():
+                    h.clear()
+                self._pair.clear()
+                self._two_busy, self._two_pending = False, None
+                if self._engaged and o.engage_mode != "always":
+                    self._set_engaged(False, "disengaged: the person left the view")
+            return ()
+        self._lost_since = None
+
+        for name in HANDS:
+            self._update_hand(self._hands[name], s.get(f"{name}_hand"), s.t)
+        self._update_pair(s.t)
+
+        candidates: list[tuple[GestureEvent, bool]] = []  # (event, is an engage gesture)
+        for name in HANDS:
+            candidates += [(e, False) for e in self._hand_gestures(self._hands[name], s, head)]
+        candidates += [(e, False) for e in self._two_hand_gestures(s)]
+        self._update_engagement(s, torso, candidates)
+        candidates += [(e, False) for e in self._update_pointer(s)]
+
+        out = []
+        for e, _ in candidates:
+            if not self._engaged or not o.enabled(e.name):
+                continue
+            if e.name == o.engage_mode:  # the engage gesture itself is not an action
+                continue
+            out.append(e)
+        return tuple(out)
+
+    # ------------------------------------------------------------------ per hand
+    def _update_hand(self, h: _Hand, raw: np.ndarray | None, t: float) -> None:
+        o = self.options
+        if raw is None:
+            if h.last_t is not None and t - h.last_t > o.stroke_max_s / 2:
+                h.clear()
+            return
+        if h.last_raw is not None and h.last_t is not None and t > h.last_t:
+            speed = float(np.linalg.norm(raw - h.last_raw)) / (t - h.last_t)
+            if speed > o.max_hand_speed:
+                h.clear()  # a tracking glitch: nothing may be measured across it
+        if h.last_t is not None and t <= h.last_t:
+            return
+        p = h.filt(raw, t)
+        h.last_raw, h.last_t = raw, t
+        h.times.append(t)
+        h.pos.append(p)
+        while h.times and h.times[0] < t - o.history_s:
+            h.times.popleft()
+            h.pos.popleft()
+
+    def _event(self, s: BodySample, name: str, hand: str, ratio: float, **params: float
+               ) -> GestureEvent:
+        return GestureEvent(frame_index=s.frame_index, t=s.t, name=name, hand=hand,
+                            confidence=_confidence(ratio),
+                            params={k: float(v) for k, v in params.items()})
+
+    def _above_head(self, p: np.ndarray, head: np.ndarray | None, frac: float = 1.0) -> bool:
+        return head is not None and float(to_user(p - head)[1]) >= frac * self.options.raise_height
+
+    def _hand_gestures(self, h: _Hand, s: BodySample, head: np.ndarray | None
+                       ) -> list[GestureEvent]:
+        o = self.options
+        p = h.current
+        if p is None or s.t != h.last_t:
+            return []
+        out: list[GestureEvent] = []
+        times, pos = h.arrays()
+        pu = to_user(pos)
+        other = self._hands["right" if h.name == "left" else "left"]
+        waving = self._update_wave(h, s, pu[-1], out)
+        pointer_hand = (self._pointer_active and o.pointer_suppresses_gestures
+                        and h.name == o.pointer_hand)
+
+        # raise_hand
+        if head is not None:
+            height = float(to_user(p - head)[1])
+            if height >= o.raise_height / o.gain("raise_hand"):
+                if h.raise_since is None:
+                    h.raise_since = s.t
+                if not h.raise_fired and s.t - h.raise_since >= o.raise_hold_s:
+                    h.raise_fired = True
+                    if not pointer_hand:
+                        out.append(self._event(s, "raise_hand", h.name,
+                                               height * o.gain("raise_hand") / o.raise_height,
+                                               height=height, held=s.t - h.raise_since))
+            elif height < 0.5 * o.raise_height:
+                h.raise_since, h.raise_fired = None, False
+
+        # strokes
+        if h.busy:
+            done = settled(times, pos, o.settle_window_s, o.settle_distance)
+            if h.pending is not None and (done or s.t - h.pending[3] >= o.pending_max_s):
+                name, dist, dur, _, _ = h.pending
+                h.pending = None
+                if not self._above_head(p, head, 0.5) and not pointer_hand:
+                    out.append(self._event(s, name, h.name, dist * o.gain(name) /
+                                           o.swipe_distance, distance=dist, duration=dur,
+                                           speed=dist / max(dur, 1e-3)))
+            if done:
+                h.busy = False
+                h.last_settle_t = s.t
+                keep = h.times[-1], h.pos[-1]
+                h.times.clear(), h.pos.clear()
+                h.times.append(keep[0]), h.pos.append(keep[1])
+            return out
+        st = best_stroke(times, pu, o)
+        if st is None:
+            return out
+        name, dist, dur, k = st
+        h.busy, h.busy_since = True, s.t
+        suppressed = (
+            pointer_hand
+            or self._two_busy
+            or (h.last_stroke == _OPPOSITE[name]
+                and times[k] - h.last_settle_t < o.return_window_s)
+            or (name == "swipe_down" and self._above_head(pos[k], head, 0.5))
+            or (name in _LATERAL and waving)
+            or (name in _LATERAL and self._other_moves_opposite(other, times[k], pu[-1] - pu[k]))
+        )
+        if not suppressed:
+            h.last_stroke = name
+        if suppressed:
+            return out
+        thr = (o.swipe_distance if name.startswith("swipe") else o.push_distance) / o.gain(name)
+        if name == "swipe_up" and head is not None:
+            h.pending = (name, dist, dur, s.t, s.frame_index)
+            return out
+        out.append(self._event(s, name, h.name, dist / thr, distance=dist, duration=dur,
+                               speed=dist / max(dur, 1e-3)))
+        return out
+
+    def _other_moves_opposite(self, other: _Hand, t0: float, d: np.ndarray) -> bool:
+        if len(other.times) < 2:
+            return False
+        times, pos = other.arrays()
+        k = int(np.searchsorted(times, t0, side="left"))
+        if k >= len(times) - 1:
+            return False
+        od = to_user(pos[-1] - pos[k])
+        return bool(-od[0] * np.sign(d[0]) >= self.options.two_hand_ratio * abs(d[0]))
+
+    def _update_wave(self, h: _Hand, s: BodySample, pu: np.ndarray, out: list) -> bool:
+        """Track lateral reversals of a raised hand; return True while it is waving."""
+        o = self.options
+        w = h.wave
+        sh = [s.get(n) for n in ("left_shoulder", "right_shoulder")]
+        sh = [x for x in sh if x is not None]
+        while w.reversals and w.reversals[0] < s.t - o.wave_window_s:
+            w.reversals.popleft()
+        if not w.reversals:
+            w.fired = False
+        if not sh or pu[1] < float(np.mean(to_user(np.array(sh))[:, 1])):
+            w.reset()
+            return False
+        amp = o.wave_amplitude / o.gain("wave")
+        x = float(pu[0])
+        if w.direction == 0:
+            w.lo, w.hi = min(w.lo, x), max(w.hi, x)
+            if x - w.lo >= amp:
+                w.direction, w.extremum = 1, x
+            elif w.hi - x >= amp:
+                w.direction, w.extremum = -1, x
+        elif w.direction * (x - w.extremum) > 0:
+            w.extremum = x
+        elif abs(w.extremum - x) >= amp:
+            w.reversals.append(s.t)
+            w.direction, w.extremum = -w.direction, x
+        if len(w.reversals) >= o.wave_reversals and not w.fired:
+            w.fired = True
+            pointer_hand = self._pointer_active and h.name == o.pointer_hand
+            if not pointer_hand:
+                out.append(self._event(s, "wave", h.name, 1.0 + 0.5 * (
+                    len(w.reversals) - o.wave_reversals), reversals=len(w.reversals)))
+        return len(w.reversals) >= 2
+
+    # ------------------------------------------------------------------ two hands
+    def _update_pair(self, t: float) -> None:
+        L, R = self._hands["left"], self._hands["right"]
+        if L.last_t != t or R.last_t != t or L.current is None or R.current is None:
+            if self._pair and t - self._pair[-1][0] > self.options.stroke_max_s / 2:
+                self._pair.clear()
+            return
+        self._pair.append((t, L.current, R.current))
+        while self._pair and self._pair[0][0] < t - self.options.history_s:
+            self._pair.popleft()
+
+    def _two_hand_gestures(self, s: BodySample) -> list[GestureEvent]:
+        o = self.options
+        if not self._pair or self._pair[-1][0] != s.t:
+            return []
+        out: list[GestureEvent] = []
+        times = np.fromiter((p[0] for p in self._pair), float, len(self._pair))
+        Lp = np.array([p[1] for p in self._pair])
+        Rp = np.array([p[2] for p in self._pair])
+        d = np.linalg.norm(Lp - Rp, axis=1)
+        if self._two_busy:
+            done = settled(times, d[:, None], o.settle_window_s, o.settle_distance)
+            pend = self._two_pending
+            if pend is not None and (done or s.t - pend[3] >= o.pending_max_s):
+                self._two_pending = None
+                name, change, dur, _, _, params = pend
+                out.append(self._event(s, name, "both", change * o.gain(name) /
+                                       o.spread_distance, **params))
+            if done:
+                self._two_busy = False
+                self._two_last_t = s.t
+                keep = self._pair[-1]
+                self._pair.clear()
+                self._pair.append(keep)
+            elif self._two_pending is not None:
+                ev = self._clap(s, times, Lp, Rp, d)
+                if ev is not None:
+                    self._two_pending = None
+                    out.append(ev)
+            return out
+        ev = self._clap(s, times, Lp, Rp, d)
+        if ev is not None:
+            self._start_two("clap")
+            out.append(ev)
+            return out
+        first = int(np.searchsorted(times, s.t - o.two_hand_max_s, side="left"))
+        if first >= len(times) - 1:
+            return out
+        u = Lp[first:-1] - Rp[first:-1]
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-6)
+        mL = np.einsum("ij,ij->i", Lp[-1] - Lp[first:-1], u)  # left hand's outward motion
+        mR = -np.einsum("ij,ij->i", Rp[-1] - Rp[first:-1], u)
+        change = d[-1] - d[first:-1]
+        # each hand moves mainly along the line between the hands
+        pL = np.linalg.norm(Lp[-1] - Lp[first:-1], axis=1) ** 2 - mL ** 2
+        pR = np.linalg.norm(Rp[-1] - Rp[first:-1], axis=1) ** 2 - mR ** 2
+        along = (np.sqrt(np.maximum(pL, 0)) <= o.two_hand_off_axis * np.abs(mL)) & (
+            np.sqrt(np.maximum(pR, 0)) <= o.two_hand_off_axis * np.abs(mR))
+        torso = s.get("torso")
+        if torso is not None:  # both hands up in front of the body, at the start and now
+            tu = to_user(torso)[1]
+            hL = to_user(Lp[first:])[:, 1] - tu
+            hR = to_user(Rp[first:])[:, 1] - tu
+            now_ok = hL[-1] >= o.two_hand_min_height and hR[-1] >= o.two_hand_min_height
+            along &= (hL[:-1] >= o.two_hand_min_height) & (hR[:-1] >= o.two_hand_min_height)
+            along &= now_ok
+        for name, sign in (("spread", 1.0), ("pinch", -1.0)):
+            thr = o.spread_distance / o.gain(name)
+            c = sign * change
+            share = o.two_hand_min_share * c
+            ok = (c >= thr) & (sign * mL >= share) & (sign * mR >= share) & along
+            if not np.any(ok):
+                continue
+            k = int(np.argmax(np.where(ok, c, -np.inf)))
+            dur = float(s.t - times[first + k])
+            params = {"distance_from": float(d[first + k]), "distance_to": float(d[-1]),
+                      "change": float(c[k]), "duration": dur}
+            returning = (self._two_last == _OPPOSITE[name]
+                         or (name == "spread" and self._two_last == "clap")) and (
+                times[first + k] - self._two_last_t < o.return_window_s)
+            self._start_two(None if returning else name)
+            if returning:
+                return out
+            if name == "pinch":
+                self._two_pending = (name, float(c[k]), dur, s.t, s.frame_index, params)
+            else:
+                out.append(self._event(s, name, "both", float(c[k]) / thr, **params))
+            return out
+        return out
+
+    def _start_two(self, name: str | None) -> None:
+        self._two_busy = True
+        if name is not None:
+            self._two_last = name
+        for h in self._hands.values():  # a two-hand motion is not also a one-hand stroke
+            if not h.busy:
+                h.busy, h.busy_since = True, h.last_t or 0.0
+
+    def _clap(self, s: BodySample, times, Lp, Rp, d) -> GestureEvent | None:
+        o = self.options
+        if d[-1] >= o.clap_distance * o.gain("clap"):
+            return None
+        first = int(np.searchsorted(times, s.t - o.clap_max_s, side="left"))
+        if first >= len(times) - 1:
+            return None
+        start = d[first:-1]
+        frm = o.clap_from / o.gain("clap")
+        if not np.any(start >= frm):
+            return None
+        k = first + int(np.argmax(start))
+        u = (Lp[k] - Rp[k]) / max(float(d[k]), 1e-6)
+        mL = -float(np.dot(Lp[-1] - Lp[k], u))
+        mR = float(np.dot(Rp[-1] - Rp[k], u))
+        change = float(d[k] - d[-1])
+        if mL < o.two_hand_min_share * change or mR < o.two_hand_min_share * change:
+            return None
+        self._two_last = "clap"
+        return self._event(s, "clap", "both", float(d[k]) / frm, distance_from=float(d[k]),
+                           distance_to=float(d[-1]), duration=float(s.t - times[k]))
+
+    # ------------------------------------------------------------------ engagement
+    def _set_engaged(self, engaged: bool, reason: str) -> None:
+        if engaged != self._engaged:
+            self.transitions.append("engaged" if engaged else "disengaged")
+        self._engaged, self._reason = engaged, reason
+
+    def _update_engagement(self, s: BodySample, torso: np.ndarray,
+                           candidates: list[tuple[GestureEvent, bool]]) -> None:
+        o = self.options
+        if self._locked:
+            self._progress = 0.0
+            return
+        if o.engage_mode == "always":
+            if not self._engaged:
+                self._set_engaged(True, "always engaged (engage_mode = always)")
+            return
+        if not self._engaged:
+            if o.engage_mode == "pose":
+                best = 0.0
+                for h in self._hands.values():
+                    p = h.current if h.last_t == s.t else None
+                    if p is None:
+                        h.forward_since = None
+                        continue
+                    rel = to_user(p - torso)
+                    times, pos = h.arrays()
+                    recent = times >= s.t - min(0.2, o.engage_hold_s)
+                    speed = (float(np.linalg.norm(pos[recent][-1] - pos[recent][0])) /
+                             max(float(times[recent][-1] - times[recent][0]), 1e-3)
+                             if recent.sum() >= 2 else 0.0)
+                    if rel[2] >= o.engage_forward and rel[1] >= o.engage_min_height and (
+                            speed <= o.engage_max_speed):
+                        if h.forward_since is None:
+                            h.forward_since = s.t
+                        held = s.t - h.forward_since
+                        best = max(best, held / o.engage_hold_s)
+                        if held >= o.engage_hold_s:
+                            self._set_engaged(True, f"engaged: {h.name} hand held in front of "
+                                                    f"the chest for {o.engage_hold_s:g} s")
+                    else:
+                        h.forward_since = None
+                self._progress = min(best, 1.0)
+            else:
+                for e, _ in candidates:
+                    if e.name == o.engage_mode:
+                        self._set_engaged(True, f"engaged: {e.name.replace('_', ' ')} "
+                                                f"({e.hand} hand)")
+            if self._engaged:
+                for h in self._hands.values():
+                    h.low_since = None
+            return
+        self._progress = 1.0
+        low = []
+        for h in self._hands.values():
+            p = h.current if h.last_t == s.t else None
+            low.append(p is None or float(to_user(p - torso)[1]) < 0.0)
+        if all(low):
+            if self._hands["left"].low_since is None:
+                self._hands["left"].low_since = s.t
+            if s.t - self._hands["left"].low_since >= o.disengage_drop_s:
+                self._set_engaged(False, "disengaged: both hands dropped below the chest")
+                for h in self._hands.values():
+                    h.forward_since = None
+                self._progress = 0.0
+        else:
+            self._hands["left"].low_since = None
+
+    # ------------------------------------------------------------------ pointer
+    def _update_pointer(self, s: BodySample) -> list[GestureEvent]:
+        o = self.options
+        if not self._pointer_active:
+            return []
+        hand = self._hands[o.pointer_hand]
+        raw = hand.last_raw if hand.last_t == s.t else None
+        sh = s.get(f"{o.pointer_hand}_shoulder")
+        osh = s.get(("left" if o.pointer_hand == "right" else "right") + "_shoulder")
+        if raw is None or sh is None:
+            self._pointer = PointerState(True, o.pointer_hand, self._pointer.x, self._pointer.y,
+                                         latency_ms=self._pointer.latency_ms)
+            return []
+        width_sh = float(np.linalg.norm(sh - osh)) if osh is not None else 0.35
+        W = o.pointer_box_width * width_sh
+        H = W * o.pointer_box_aspect
+        inward = 1.0 if o.pointer_hand == "right" else -1.0  # the midline is to the user's left
+        centre = to_user(sh) + np.array([inward * o.pointer_box_inward, -o.pointer_box_down,
+                                         o.pointer_box_forward])
+        rel = to_user(raw) - centre
+        rx, ry = 0.5 - rel[0] / W, 0.5 - rel[1] / H
+        in_box = bool(0.0 <= rx <= 1.0 and 0.0 <= ry <= 1.0)
+        cx, cy = np.clip(self._pointer_filter(np.array([rx, ry]), s.t), 0.0, 1.0)
+        out: list[GestureEvent] = []
+        self._cursor_hist.append((s.t, float(cx), float(cy)))
+        while self._cursor_hist and self._cursor_hist[0][0] < s.t - o.push_click_max_s:
+            self._cursor_hist.popleft()
+        # dwell click (counted only while engaged)
+        a = self._dwell_anchor
+        if a is None or not self._engaged or np.hypot(cx - a[0], cy - a[1]) > o.dwell_radius / o.gain("dwell_click"):
+            self._dwell_anchor, self._dwell_fired = (float(cx), float(cy), s.t), False
+            progress = 0.0
+        else:
+            progress = min(1.0, (s.t - a[2]) / o.dwell_s)
+            if progress >= 1.0 and not self._dwell_fired and in_box:
+                self._dwell_fired = True
+                out.append(self._event(s, "dwell_click", o.pointer_hand, 1.0, x=a[0], y=a[1]))
+        # push to click
+        times, pos = hand.arrays()
+        first = int(np.searchsorted(times, s.t - o.push_click_max_s, side="left"))
+        if len(times) - first >= 2:
+            fwd = to_user(pos[-1] - pos[first:])[:, 2]
+            thr = o.push_click_distance / o.gain("push_click")
+            if self._click_armed and float(np.max(fwd)) >= thr:
+                self._click_armed = False
+                x0, y0 = self._cursor_hist[0][1], self._cursor_hist[0][2]
+                out.append(self._event(s, "push_click", o.pointer_hand, float(np.max(fwd)) / thr,
+                                       x=x0, y=y0, distance=float(np.max(fwd))))
+                self._dwell_anchor = (x0, y0, s.t)
+                self._dwell_fired = True
+            elif not self._click_armed and float(np.max(np.abs(fwd))) < thr / 2 and settled(
+                    times, pos, o.settle_window_s, o.settle_distance):
+                self._click_armed = True
+        self._pointer = PointerState(True, o.pointer_hand, float(cx), float(cy), float(rx),
+                                     float(ry), in_box, 1000.0 * self._pointer_filter.lag_s,
+                                     progress)
+        return out

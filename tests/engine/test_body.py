@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from tracker.body import BodyModel, BodyOptions, PartObservation, elbow_position
+from tracker.calib import Calibration
+
+
+@pytest.mark.parametrize("hand", [(0.35, 0.3, 1.5), (0.1, 0.1, 1.3), (0.2, -0.2, 1.45),
+                                  (0.3, 0.05, 1.6)])
+def test_elbow_keeps_bone_lengths(hand):
+    sh = np.array([0.2, 0.0, 1.5])
+    h = np.array(hand)
+    up, fo = 0.3, 0.27
+    e = elbow_position(sh, h, up, fo, np.array([0.4, 1.0, 0.3]))
+    assert np.linalg.norm(e - sh) == pytest.approx(up, abs=1e-9)
+    assert np.linalg.norm(e - h) == pytest.approx(fo, abs=1e-9)
+
+
+def test_elbow_prefers_down_and_out():
+    sh = np.array([0.2, 0.0, 1.5])
+    h = np.array([0.2, 0.0, 1.1])  # hand straight in front of the shoulder
+    e = elbow_position(sh, h, 0.3, 0.27, np.array([0.4, 1.0, 0.3]))
+    assert e[1] > 0.1 and e[0] > 0.2  # below (y down) and outside (left arm: +x)
+
+
+def test_elbow_out_of_reach_is_straight():
+    sh = np.zeros(3)
+    h = np.array([1.0, 0, 0])
+    e = elbow_position(sh, h, 0.3, 0.27, np.array([0, 1.0, 0]))
+    np.testing.assert_allclose(e, [0.3, 0, 0])
+
+
+def test_body_model_backprojects_head_behind_face():
+    cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
+    bm = BodyModel(cal, BodyOptions())
+    head = PartObservation((320.0, 200.0), 1.5, 0.9, width_px=cal.fx * 0.155 / 1.5)
+    lh = PartObservation((420.0, 330.0), 1.3, 0.8)
+    out = bm.process(head, lh, None)
+    hx = np.array(out["head"][1])
+    assert hx[2] == pytest.approx(1.59)
+    assert out["left_hand"][1][2] == pytest.approx(1.33)
+    assert out["right_hand"] is None and out["right_elbow"] is None
+    ls, rs = np.array(out["left_shoulder"][1]), np.array(out["right_shoulder"][1])
+    assert ls[0] > hx[0] > rs[0]  # person's left shoulder on the image's right
+    el = np.array(out["left_elbow"][1])
+    up, fo = bm.arm_lengths()
+    assert np.linalg.norm(el - ls) == pytest.approx(up, abs=1e-6)
+
+
+def test_body_model_mono_depth_from_face_size():
+    cal = Calibration.from_fov("mono", 640, 480, 60.0)
+    bm = BodyModel(cal, BodyOptions())
+    w = cal.fx * 0.155 / 2.0  # a face 2 m away
+    out = bm.process(PartObservation((320.0, 240.0), None, 1.0, width_px=w), None, None)
+    assert out["head"][1][2] == pytest.approx(2.09)
+    assert out["head"][2] <= BodyOptions().mono_confidence

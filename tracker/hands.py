@@ -1,0 +1,154 @@
+"""Hand finding (skin clustering, section 3.4) and the hand trackers.
+
+:class:`HandFinder` turns the face's skin model into hand candidates: skin AND foreground minus
+the (enlarged) face box, the self-reducing K-means of :mod:`tracker.skin`, and per cluster the
+hand point, which is the part of the blob farthest from the shoulder (with short sleeves the
+forearm is skin too; the hand is at its far end). Candidates are named left/right by the
+position constraints, or matched to the hands' last positions when re-detecting after a loss.
+
+Hands move faster than the head: :func:`hand_options` has a faster, noisier motion model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .histogram import HistogramOptions
+from .particles import MotionModel
+from .skin import Cluster, SkinModel, SkinOptions, name_hands, reducing_kmeans
+from .target import TargetOptions, TargetTracker
+
+
+def hand_options(**overrides) -> TargetOptions:
+    """The hands' defaults: a faster, noisier motion model than the head's."""
+    base = TargetOptions(
+        n_particles=120,
+        motion=MotionModel(pos_noise=3.0, vel_noise=2.0, scale_noise=0.03, damping=0.75,
+                           min_scale=0.5, max_scale=2.0),
+        colour_lambda=20.0, sigma_depth_m=0.12, model_update=0.02, update_min_bc=0.6,
+        lost_bc=0.3, lost_frames=8, min_foreground=0.2)
+    return replace(base, **overrides)
+
+
+class HandTracker(TargetTracker):
+    def __init__(self, side: str, options: TargetOptions, hist: HistogramOptions,
+                 rng: np.random.Generator) -> None:
+        super().__init__(f"{side}_hand", options, hist, rng)
+        self.side = side
+
+
+@dataclass(frozen=True)
+class HandFinderOptions:
+    face_margin: float = 1.3  # the face box, scaled by this, is removed from the skin mask
+    tip_fraction: float = 1.0  # of the expected hand area: the blob's far end kept as the hand
+    max_points: int = 3000  # skin pixels subsampled for K-means
+
+    def __post_init__(self) -> None:
+        if self.face_margin < 1 or self.tip_fraction <= 0 or self.max_points < 10:
+            raise ValueError("HandFinderOptions: face_margin >= 1, tip_fraction > 0, "
+                             "max_points >= 10")
+
+
+@dataclass(frozen=True)
+class HandCandidate:
+    centre: tuple[float, float]
+    cluster: Cluster
+
+
+class HandFinder:
+    """``process(bgr, foreground, skin, head_box, hand_half, shoulders) -> [HandCandidate]``
+    (working-resolution pixels)."""
+
+    def __init__(self, options: HandFinderOptions | None = None,
+                 skin: SkinOptions | None = None) -> None:
+        self.options = options or HandFinderOptions()
+        self.skin = skin or SkinOptions()
+
+    def skin_mask(self, bgr: np.ndarray, foreground: np.ndarray | None, model: SkinModel,
+                  head_box: tuple[float, float, float, float] | None) -> np.ndarray:
+        m = model.mask(bgr)
+        if foreground is not None:
+            m &= foreground
+        if head_box is not None:
+            x, y, w, h = head_box
+            k = self.options.face_margin
+            cx, cy = x + w / 2, y + h / 2
+            H, W = m.shape
+            x0, x1 = int(max(0, cx - k * w / 2)), int(min(W, cx + k * w / 2))
+            y0, y1 = int(max(0, cy - k * h / 2)), int(min(H, cy + k * h * 0.75))
+            m[y0:y1, x0:x1] = False
+        return m
+
+    def process(self, bgr: np.ndarray, foreground: np.ndarray | None, model: SkinModel,
+                head_box: tuple[float, float, float, float] | None,
+                hand_half: float, shoulders: dict[str, tuple[float, float]],
+                rng: np.random.Generator) -> list[HandCandidate]:
+        m = self.skin_mask(bgr, foreground, model, head_box)
+        ys, xs = np.nonzero(m)
+        area = (2 * hand_half) ** 2
+        min_size = max(4, int(self.skin.min_cluster_frac * area))
+        if len(xs) < min_size:
+            return []
+        pts = np.stack([xs, ys], axis=1).astype(np.float64)
+        step = 1
+        if len(pts) > self.options.max_points:
+            step = int(np.ceil(len(pts) / self.options.max_points))
+            pts = pts[::step]
+        clusters = reducing_kmeans(pts, self.skin.k_max, rng, min_size=max(2, min_size // step),
+                                   merge_factor=self.skin.merge_factor,
+                                   iters=self.skin.kmeans_iters)
+        out = []
+        for c in clusters[:2] if len(clusters) > 2 else clusters:
+            out.append(HandCandidate(self._tip(c, area / step, shoulders), c))
+        return out
+
+    def _tip(self, c: Cluster, area: float, shoulders: dict[str, tuple[float, float]]
+             ) -> tuple[float, float]:
+        keep = int(self.options.tip_fraction * area)
+        if c.size <= keep * 1.5 or not shoulders:
+            return c.centre
+        # the nearer shoulder is the arm's root; the hand is the blob's far end from it
+        sh = min(shoulders.values(), key=lambda s: (s[0] - c.centre[0]) ** 2
+                 + (s[1] - c.centre[1]) ** 2)
+        d = np.hypot(c.points[:, 0] - sh[0], c.points[:, 1] - sh[1])
+        idx = np.argsort(d)[-max(keep, 1):]
+        p = c.points[idx].mean(axis=0)
+        return float(p[0]), float(p[1])
+
+
+def assign_candidates(cands: list[tuple[float, float]], head_x: float,
+                      missing: list[str], last: dict[str, tuple[float, float] | None],
+                      taken: list[tuple[float, float]], min_sep: float) -> dict[str, int]:
+    """Which candidate each missing hand takes.
+
+    Candidates within ``min_sep`` of a hand still tracked (``taken``) are ignored. A hand with
+    a recent position takes the nearest candidate; the others are named by position
+    constraints (person's left = image right).
+    """
+    free = [i for i, c in enumerate(cands)
+            if all(np.hypot(c[0] - t[0], c[1] - t[1]) >= min_sep for t in taken)]
+    if not free or not missing:
+        return {}
+    out: dict[str, int] = {}
+    guided = [h for h in missing if last.get(h) is not None]
+    for h in guided:
+        lp = last[h]
+        if not free:
+            break
+        j = min(free, key=lambda i: np.hypot(cands[i][0] - lp[0], cands[i][1] - lp[1]))
+        out[h] = j
+        free.remove(j)
+    rest = [h for h in missing if h not in out]
+    if rest and free:
+        named = name_hands([cands[i] for i in free], head_x)
+        for h in rest:
+            if h in named:
+                out[h] = free[named[h]]
+        if len(rest) == 1 and rest[0] not in out and len(free) >= 1:
+            # a single remaining hand: take the free candidate on its side of the head, if any
+            side_ok = [i for i in free if (cands[i][0] >= head_x) == (rest[0] == "left_hand")]
+            if side_ok:
+                out[rest[0]] = side_ok[0]
+    return out

@@ -1,0 +1,495 @@
+"""The whole tracker: frames in, the eight control points in 2D and 3D with a state out.
+
+Stages per frame (each built from its frozen options): depth (:mod:`tracker.depth`, none for
+one camera), foreground (:mod:`tracker.foreground`), then at a reduced working resolution one
+bin-index image (:func:`tracker.histogram.bin_image`) shared by the head and hand particle
+filters, face detection (:mod:`tracker.face`) and skin clustering (:mod:`tracker.skin`,
+:mod:`tracker.hands`) only while something must be (re)found, and the body model
+(:mod:`tracker.body`).
+
+Supervision: ``no_person`` (nothing tracked: faces are looked for on the foreground),
+``initialising`` (the head is tracked, a hand is still being found), ``tracking`` (head and
+both hands), ``recovering`` (the head was lost: faces are looked for around its last place;
+after ``recover_frames`` frames the state falls back to ``no_person``). A target is lost when
+its likelihood collapses or it leaves the foreground (:class:`~tracker.target.TargetOptions`);
+a hand also when it has sat on the face or on the other hand for ``merge_frames`` frames. Only
+one person is tracked: faces are looked for only when the head is not tracked, and a
+re-detection prefers the face nearest the last head.
+
+Bad input (a wrong-sized, black or saturated frame, missing or all-NaN depth) never raises:
+the frame gets the current state, empty joints and a message, and tracking resumes on good
+input.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import cv2
+import numpy as np
+
+from .body import BodyModel, BodyOptions, PartObservation
+from .calib import Calibration
+from .errors import ConfigError
+from .face import FaceDetection, FaceDetector, FaceOptions
+from .foreground import Foreground, ForegroundOptions
+from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
+from .head import HeadTracker, head_options
+from .histogram import HistogramOptions, bin_image
+from .skin import SkinModel, SkinOptions
+from .target import TargetOptions
+from .types import JOINTS, Frame, JointEstimate, Status, TargetView, TrackResult
+
+HANDS = ("left_hand", "right_hand")
+
+
+@dataclass(frozen=True)
+class TrackerOptions:
+    """Every setting of the tracker, with nested stage options."""
+
+    work_width: int = 320  # the particle filters and skin clustering run at this width
+    histogram: HistogramOptions = field(default_factory=HistogramOptions)
+    face: FaceOptions = field(default_factory=FaceOptions)
+    skin: SkinOptions = field(default_factory=SkinOptions)
+    hand_finder: HandFinderOptions = field(default_factory=HandFinderOptions)
+    head: TargetOptions = field(default_factory=head_options)
+    hand: TargetOptions = field(default_factory=hand_options)
+    body: BodyOptions = field(default_factory=BodyOptions)
+    foreground: ForegroundOptions = field(default_factory=ForegroundOptions)
+    stereo: object | None = None  # tracker.depth.StereoOptions; None: the depth stage's default
+    use_foreground: bool = True
+    detect_every: int = 2  # frames between face detections while looking for a person
+    confirm_detections: int = 2  # consecutive agreeing detections that start the head
+    min_foreground_frac: float = 0.01  # of the image: less foreground means nobody is there
+    recover_frames: int = 20
+    recover_roi: float = 3.0  # re-detection window around the last head, in head sizes
+    use_profile: bool = True  # try the profile cascade while recovering
+    hand_size: float = 0.45  # hand box half-side, as a fraction of the face box width
+    find_hands_every: int = 1
+    merge_frames: int = 12
+    merge_distance: float = 0.8  # in hand box sizes
+    hand_exclusion: float = 0.8  # weight lost by a hand particle on the other hand
+    face_exclusion_mono: float = 0.6  # weight lost by a hand particle on the face (no depth)
+    head_uv_offset: float = 0.0  # head point below the face box centre, in box heights
+    dark_frame: float = 8.0  # mean grey level below which a frame is unusable
+    bright_frame: float = 247.0  # above which likewise
+    name: str = "default"
+
+    def __post_init__(self) -> None:
+        if self.work_width < 64:
+            raise ConfigError("tracker options: work_width must be >= 64")
+        if self.detect_every < 1 or self.confirm_detections < 1 or self.recover_frames < 1:
+            raise ConfigError("tracker options: detect_every, confirm_detections and "
+                              "recover_frames must be >= 1")
+        if not 0 < self.hand_size < 2:
+            raise ConfigError("tracker options: hand_size must lie in (0, 2)")
+        if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
+            raise ConfigError("tracker options: exclusions lie in [0, 1]")
+
+    @staticmethod
+    def paper() -> "TrackerOptions":
+        """The paper's algorithm as published: a static background learned once (no
+        adaptation, no illumination normalisation, the plain AND of the depth and colour
+        masks), no depth in the likelihood, 20-bin hue histograms, weights 1/B, no model
+        adaptation, no profile cascade, no exclusion between targets."""
+        fg = ForegroundOptions(adapt_rate=0.0, depth_adapt_rate=0.0,
+                               normalize_illumination=False,
+                               strong_depth_margin_m=math.inf)
+        paper_target = dict(use_depth=False, paper_weights=True, model_update=0.0)
+        return TrackerOptions(
+            histogram=HistogramOptions.paper(),
+            head=head_options(**paper_target),
+            hand=hand_options(**paper_target),
+            foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
+            body=replace(BodyOptions(), arm_learning=False), name="paper")
+
+
+def _box_to_full(box, inv: float) -> tuple[float, float, float, float]:
+    return tuple(float(v) * inv for v in box)  # type: ignore[return-value]
+
+
+class Tracker:
+    """``process(frame) -> TrackResult``; ``reset()``, ``relearn_background()``,
+    ``update_options(options)``. Not thread-safe: drive it from one thread."""
+
+    def __init__(self, calibration: Calibration, options: TrackerOptions | None = None,
+                 seed: int = 0) -> None:
+        self.calibration = calibration
+        self.seed = seed
+        self._build(options or TrackerOptions())
+
+    # ------------------------------------------------------------------ set-up
+    def _build(self, options: TrackerOptions) -> None:
+        from .depth import make_depth_stage
+
+        self.options = options
+        cal = self.calibration
+        self.rng = np.random.default_rng(self.seed)
+        self.W, self.H = cal.width, cal.height
+        self.scale = min(1.0, options.work_width / float(self.W))
+        self.ww = max(1, int(round(self.W * self.scale)))
+        self.wh = max(1, int(round(self.H * self.scale)))
+        self.depth_stage = make_depth_stage(cal, options.stereo) if cal.kind != "mono" else None
+        self.foreground = Foreground(
+            replace(options.foreground, use_depth=options.foreground.use_depth
+                    and cal.kind != "mono"), self.W, self.H) if options.use_foreground else None
+        self.face = FaceDetector(options.face)
+        self.finder = HandFinder(options.hand_finder, options.skin)
+        self.head = HeadTracker(options.head, options.histogram, self.rng)
+        self.hands = {"left_hand": HandTracker("left", options.hand, options.histogram, self.rng),
+                      "right_hand": HandTracker("right", options.hand, options.histogram,
+                                                self.rng)}
+        self.body = BodyModel(cal, options.body)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self.status = Status.NO_PERSON
+        self.head.reset()
+        for h in self.hands.values():
+            h.reset()
+        self.body.reset()
+        self.skin: SkinModel | None = None
+        self._pending: list[FaceDetection] = []
+        self._since_detect = 10 ** 6
+        self._recover_left = 0
+        self._last_head: tuple[float, float, float, float] | None = None  # work px box
+        self._last_head_depth: float | None = None
+        self._last_hand: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
+        self._merge = {h: 0 for h in HANDS}
+        self._frames = 0
+
+    def reset(self) -> None:
+        """Forget the person (the background model is kept)."""
+        self._reset_state()
+
+    def relearn_background(self) -> None:
+        """Learn the background again from the next frames (and forget the person)."""
+        if self.foreground is not None:
+            self.foreground.relearn()
+        self._reset_state()
+
+    def update_options(self, options: TrackerOptions) -> None:
+        """Apply new options: rebuilds the stages (the background is learned again)."""
+        self._build(options)
+
+    # ------------------------------------------------------------------ per frame
+    def _empty(self, frame: Frame | None, message: str, timings=None,
+               depth_m=None, fg=None) -> TrackResult:
+        return TrackResult(frame_index=getattr(frame, "index", -1), t=float(getattr(frame, "t", 0.0)),
+                           status=self.status, joints={j: None for j in JOINTS},
+                           depth_m=depth_m, foreground=fg, timings_ms=timings or {},
+                           message=message)
+
+    def process(self, frame: Frame) -> TrackResult:
+        t_start = time.perf_counter()
+        tm: dict[str, float] = {}
+        col = getattr(frame, "color", None)
+        if (col is None or not isinstance(col, np.ndarray) or col.ndim != 3 or col.shape[2] != 3
+                or col.dtype != np.uint8):
+            return self._empty(frame, "frame without a BGR colour image: skipped")
+        if col.shape[1] != self.W or col.shape[0] != self.H:
+            return self._empty(frame, f"frame is {col.shape[1]}x{col.shape[0]} but the "
+                                      f"calibration is {self.W}x{self.H}: skipped")
+        o = self.options
+        # ---------------- depth
+        t0 = time.perf_counter()
+        depth_m = None
+        msg = ""
+        if self.depth_stage is not None:
+            try:
+                dr = self.depth_stage.process(frame)
+                depth_m = dr.depth_m
+                msg = getattr(dr, "message", "") or ""
+            except Exception as exc:  # a broken frame must not stop the tracker
+                depth_m, msg = None, f"depth failed: {exc}"
+            if depth_m is not None and (depth_m.shape != (self.H, self.W)):
+                depth_m = None
+        tm["depth"] = (time.perf_counter() - t0) * 1e3
+        # ---------------- unusable colour
+        t0 = time.perf_counter()
+        small = cv2.resize(col, (self.ww, self.wh), interpolation=cv2.INTER_AREA)
+        mean = float(small.mean())
+        if mean < o.dark_frame or mean > o.bright_frame:
+            tm["prepare"] = (time.perf_counter() - t0) * 1e3
+            return self._empty(frame, "black or saturated frame: skipped", tm, depth_m)
+        depth_w = None
+        if depth_m is not None:
+            step = int(round(1.0 / self.scale))
+            dw = depth_m[::step, ::step][: self.wh, : self.ww] if step > 1 else depth_m
+            if dw.shape == (self.wh, self.ww) and np.isfinite(dw).any():
+                depth_w = dw
+        tm["prepare"] = (time.perf_counter() - t0) * 1e3
+        # ---------------- foreground
+        t0 = time.perf_counter()
+        fg_full = None
+        fg_ready = False
+        if self.foreground is not None:
+            hint = self._person_hint()
+            try:
+                fr = self.foreground.process(col, depth_m, person_hint=hint)
+                fg_full, fg_ready = fr.mask, bool(fr.ready)
+            except Exception as exc:
+                msg = f"foreground failed: {exc}"
+        tm["foreground"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        if fg_full is not None and fg_ready:
+            fg_w = cv2.resize(fg_full.view(np.uint8), (self.ww, self.wh),
+                              interpolation=cv2.INTER_NEAREST).view(bool)
+        else:
+            fg_w = None
+        bins = bin_image(small, o.histogram, fg_w)
+        tm["bins"] = (time.perf_counter() - t0) * 1e3
+        # ---------------- supervision
+        t0 = time.perf_counter()
+        self._frames += 1
+        if self.head.active:
+            self._track_head(bins, depth_w, fg_w)
+        tm["head"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        if not self.head.active:
+            self._look_for_face(col, small, bins, depth_w, fg_full, fg_w, fg_ready)
+        tm["face"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        if self.head.active:
+            self._track_hands(bins, depth_w)
+        tm["hands"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        if self.head.active:
+            self._find_hands(small, fg_w)
+        tm["skin"] = (time.perf_counter() - t0) * 1e3
+        self._update_status()
+        t0 = time.perf_counter()
+        joints, targets = self._outputs(depth_w is not None)
+        tm["body"] = (time.perf_counter() - t0) * 1e3
+        tm["total"] = (time.perf_counter() - t_start) * 1e3
+        return TrackResult(frame_index=frame.index, t=float(frame.t), status=self.status,
+                           joints=joints, targets=targets, depth_m=depth_m, foreground=fg_full,
+                           timings_ms=tm, message=msg)
+
+    # ------------------------------------------------------------------ pieces
+    def _person_hint(self) -> np.ndarray | None:
+        """Boxes of the tracked targets (full resolution), so that a person present from the
+        start is not learned into the background."""
+        if not self.head.active:
+            return None
+        hint = np.zeros((self.H, self.W), bool)
+        inv = 1.0 / self.scale
+        boxes = [self.head.box()] + [h.box() for h in self.hands.values() if h.active]
+        for i, b in enumerate(boxes):
+            if b is None:
+                continue
+            x, y, w, h = _box_to_full(b, inv)
+            if i == 0:  # the head box grows to cover hair, neck and the torso below
+                x0, x1 = x - 1.5 * w, x + 2.5 * w
+                y0, y1 = y - 0.5 * h, self.H
+            else:
+                x0, x1, y0, y1 = x - 0.5 * w, x + 1.5 * w, y - 0.5 * h, y + 1.5 * h
+            hint[int(max(0, y0)):int(max(0, min(self.H, y1))),
+                 int(max(0, x0)):int(max(0, min(self.W, x1)))] = True
+        return hint
+
+    def _track_head(self, bins, depth_w, fg_w) -> None:
+        s = self.head.process(bins, depth_w)
+        if s is None:
+            return
+        self._last_head = self.head.box()
+        if s.depth is not None:
+            self._last_head_depth = s.depth
+        if self.head.lost:
+            self.head.reset()
+            for h in self.hands.values():
+                h.reset()
+            self.status = Status.RECOVERING
+            self._recover_left = self.options.recover_frames
+            self._pending = []
+            self._since_detect = 10 ** 6
+
+    def _look_for_face(self, col, small, bins, depth_w, fg_full, fg_w, fg_ready) -> None:
+        o = self.options
+        if self.status == Status.RECOVERING:
+            self._recover_left -= 1
+            if self._recover_left <= 0:
+                self.status = Status.NO_PERSON
+                self._last_head = None
+        self._since_detect += 1
+        if self._since_detect < o.detect_every:
+            return
+        if fg_ready and fg_full is not None:
+            frac = float(fg_w.mean()) if fg_w is not None else 0.0
+            if frac < o.min_foreground_frac:
+                self._pending = []
+                return
+        self._since_detect = 0
+        inv = 1.0 / self.scale
+        roi = None
+        if fg_ready and fg_w is not None:
+            ys, xs = np.nonzero(fg_w)
+            if len(xs):
+                roi = (xs.min() * inv - 8, ys.min() * inv - 8, (xs.max() + 1) * inv + 8,
+                       (ys.max() + 1) * inv + 8)
+        recovering = self.status == Status.RECOVERING and self._last_head is not None
+        dets = self.face.process(col, fg_full if fg_ready else None, roi,
+                                 use_profile=recovering and o.use_profile)
+        if not dets:
+            self._pending = []
+            return
+        # one person: prefer the face nearest the last head (while recovering), else largest
+        if recovering:
+            lx, ly, lw, lh = _box_to_full(self._last_head, inv)
+            lc = (lx + lw / 2, ly + lh / 2)
+            dets.sort(key=lambda d: math.hypot(d.centre[0] - lc[0], d.centre[1] - lc[1]))
+            near = math.hypot(dets[0].centre[0] - lc[0], dets[0].centre[1] - lc[1])
+            if near > o.recover_roi * max(lw, lh):
+                dets = []
+        if not dets:
+            self._pending = []
+            return
+        d = dets[0]
+        if self._pending:
+            p = self._pending[-1]
+            if math.hypot(d.centre[0] - p.centre[0], d.centre[1] - p.centre[1]) > 0.5 * d.box[2]:
+                self._pending = []
+        self._pending.append(d)
+        need = 1 if recovering else o.confirm_detections
+        if len(self._pending) < need:
+            return
+        self._start_head(col, small, bins, depth_w, d)
+
+    def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
+        s = self.scale
+        x, y, w, h = det.box
+        centre = ((x + w / 2) * s, (y + h / 2) * s)
+        half = (w * s / 2, h * s / 2)
+        if not self.head.init(bins, centre, half, depth_w):
+            return
+        self.skin = SkinModel.from_face(col, det.box, self.options.skin)
+        self._pending = []
+        self.status = Status.INITIALISING
+        for hd in self.hands.values():
+            hd.reset()
+        self._merge = {h: 0 for h in HANDS}
+
+    def _hand_half(self) -> float:
+        b = self.head.box()
+        return self.options.hand_size * (b[2] if b is not None else 20.0)
+
+    def _track_hands(self, bins, depth_w) -> None:
+        o = self.options
+        hb = self.head.box()
+        for name, trk in self.hands.items():
+            if not trk.active:
+                continue
+            other = self.hands[HANDS[1 - HANDS.index(name)]]
+
+            def penalty(c, half, other=other):
+                f = np.ones(c.shape[0])
+                if o.hand_exclusion > 0 and other.active:
+                    oc = other.state.estimate[:2]
+                    r = max(1.0, float(np.mean(half)))
+                    d2 = np.sum((c - oc[None]) ** 2, axis=1) / (r * r)
+                    f *= 1.0 - o.hand_exclusion * np.exp(-0.5 * d2)
+                if o.face_exclusion_mono > 0 and depth_w is None and hb is not None:
+                    hx, hy, hw, hh = hb
+                    inside = ((np.abs(c[:, 0] - (hx + hw / 2)) < hw / 2)
+                              & (np.abs(c[:, 1] - (hy + hh / 2)) < hh / 2))
+                    f *= np.where(inside, 1.0 - o.face_exclusion_mono, 1.0)
+                return f
+
+            trk.process(bins, depth_w, penalty)
+            self._last_hand[name] = tuple(trk.state.estimate[:2])
+            # merged with the face or the other hand for too long: lost
+            e = trk.state.estimate
+            merged = False
+            if hb is not None:
+                hx, hy, hw, hh = hb
+                on_face = abs(e[0] - (hx + hw / 2)) < hw * 0.35 and abs(e[1] - (hy + hh / 2)) < hh * 0.35
+                if on_face and depth_w is not None and self.head.state.depth is not None \
+                        and trk.state.depth is not None:
+                    on_face = abs(trk.state.depth - self.head.state.depth) < 0.08
+                merged |= on_face
+            if other.active:
+                d = math.hypot(e[0] - other.state.estimate[0], e[1] - other.state.estimate[1])
+                if d < o.merge_distance * 2 * self._hand_half() and \
+                        trk.state.score <= other.state.score:
+                    merged = True
+            self._merge[name] = self._merge[name] + 1 if merged else 0
+            if trk.lost or self._merge[name] >= o.merge_frames:
+                trk.reset()
+                self._merge[name] = 0
+
+    def _find_hands(self, small, fg_w) -> None:
+        missing = [h for h in HANDS if not self.hands[h].active]
+        if not missing or self.skin is None:
+            return
+        if self._frames % self.options.find_hands_every:
+            return
+        hb = self.head.box()
+        half = self._hand_half()
+        fw = hb[2]
+        hcx, hcy = hb[0] + hb[2] / 2, hb[1] + hb[3] / 2
+        bo = self.options.body
+        shoulders = {"left": (hcx + bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw),
+                     "right": (hcx - bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw)}
+        cands = self.finder.process(small, fg_w, self.skin, hb, half, shoulders, self.rng)
+        self._clusters = [c.centre for c in cands]
+        if not cands:
+            return
+        taken = [tuple(self.hands[h].state.estimate[:2]) for h in HANDS if self.hands[h].active]
+        # a hand's last place guides its re-detection only if it was lost recently
+        assign = assign_candidates([c.centre for c in cands], hcx, missing,
+                                   {h: self._last_hand[h] for h in missing}, taken,
+                                   min_sep=2.0 * half)
+        bins = None
+        for name, j in assign.items():
+            if bins is None:
+                bins = bin_image(small, self.options.histogram, fg_w)
+            c = cands[j].centre
+            self.hands[name].init(bins, c, (half, half), None)
+            self._last_hand[name] = c
+            self._merge[name] = 0
+
+    def _update_status(self) -> None:
+        if self.head.active:
+            self.status = (Status.TRACKING if all(h.active for h in self.hands.values())
+                           else Status.INITIALISING)
+        elif self.status not in (Status.RECOVERING,):
+            self.status = Status.NO_PERSON
+
+    # ------------------------------------------------------------------ output
+    def _outputs(self, have_depth: bool):
+        inv = 1.0 / self.scale
+        joints: dict[str, JointEstimate | None] = {j: None for j in JOINTS}
+        targets = []
+        if not self.head.active:
+            return joints, ()
+        o = self.options
+
+        def obs(trk, is_head=False):
+            st = trk.state
+            e = st.estimate
+            b = trk.box()
+            u, v = e[0] * inv, e[1] * inv
+            if is_head:
+                v += o.head_uv_offset * b[3] * inv
+            conf = float(np.clip(st.score, 0.0, 1.0))
+            targets.append(TargetView(
+                name=trk.name, box=_box_to_full(b, inv),
+                particles=np.ascontiguousarray(st.particles[:, :2] * inv),
+                weights=st.weights.copy(), depth_m=st.depth))
+            return PartObservation((float(u), float(v)),
+                                   st.depth if have_depth else None, conf,
+                                   width_px=float(b[2] * inv))
+
+        head = obs(self.head, True)
+        parts = {h: (obs(t) if t.active else None) for h, t in self.hands.items()}
+        res = self.body.process(head, parts["left_hand"], parts["right_hand"])
+        for name, r in res.items():
+            if r is None:
+                continue
+            uv, xyz, c = r
+            joints[name] = JointEstimate(uv=(float(uv[0]), float(uv[1])),
+                                         xyz=None if xyz is None else tuple(float(x) for x in xyz),
+                                         confidence=float(np.clip(c, 0.0, 1.0)))
+        return joints, tuple(targets)

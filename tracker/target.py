@@ -1,0 +1,197 @@
+"""One colour-histogram particle filter (the paper's section 3.3 algorithm), shared by the
+head (:mod:`tracker.head`) and the hands (:mod:`tracker.hands`).
+
+Per frame: resample (systematic), predict (constant velocity), observe (HSI histogram of every
+particle's box against the reference, Bhattacharyya), weight, estimate (weighted mean). Beyond
+the paper, the weight also has a depth term: a particle whose box's median depth disagrees with
+the target's tracked depth loses weight (``sigma_depth_m``), which keeps a person passing
+behind, a skin-coloured wall or the other hand from capturing the tracker; and the reference
+histogram adapts slowly while the match is good, which carries it through head turns and
+lighting changes.
+
+Coordinates are pixels of the *working* image (the pipeline tracks at a reduced resolution).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import particles as pf
+from .histogram import (HistogramOptions, bhattacharyya, box_histograms, model_histogram,
+                        normalised, sample_indexes)
+
+
+@dataclass(frozen=True)
+class TargetOptions:
+    n_particles: int = 120
+    motion: pf.MotionModel = field(default_factory=pf.MotionModel)
+    colour_lambda: float = 20.0  # weight = exp(-lambda * (1 - BC))
+    paper_weights: bool = False  # weight = 1 / Bhattacharyya distance, as published
+    use_depth: bool = True
+    sigma_depth_m: float = 0.10
+    no_depth_factor: float = 0.6  # weight factor of a particle whose box has no depth
+    depth_grid: int = 5
+    depth_core: float = 0.6  # central fraction of the box sampled for depth
+    model_update: float = 0.02  # reference histogram adaptation per frame
+    update_min_bc: float = 0.7  # adapt only while the match is at least this good
+    lost_bc: float = 0.35  # below this the frame counts as a miss
+    lost_frames: int = 8  # this many misses in a row: the target is lost
+    min_foreground: float = 0.25  # box foreground share below which the frame is a miss
+    resample_ess: float = 1.0  # resample when ESS < resample_ess * N (1.0 = every frame)
+
+    def __post_init__(self) -> None:
+        if self.n_particles < 2:
+            raise ValueError("TargetOptions.n_particles must be >= 2")
+        if self.colour_lambda <= 0 or self.sigma_depth_m <= 0:
+            raise ValueError("TargetOptions: colour_lambda and sigma_depth_m must be > 0")
+        if not 0 <= self.model_update < 1:
+            raise ValueError("TargetOptions.model_update lies in [0, 1)")
+        if self.lost_frames < 1:
+            raise ValueError("TargetOptions.lost_frames must be >= 1")
+        if not 0 < self.resample_ess <= 1:
+            raise ValueError("TargetOptions.resample_ess lies in (0, 1]")
+
+
+def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: int,
+               core: float) -> np.ndarray:
+    """Median of the finite depth samples in the central part of each box (NaN if none)."""
+    idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
+    z = depth.ravel()[idx]
+    z = np.where(inside, z, np.nan)
+    z = np.sort(z, axis=1)  # NaNs sort last
+    n = np.sum(np.isfinite(z), axis=1)
+    out = np.full(z.shape[0], np.nan)
+    ok = n > 0
+    if ok.any():
+        rows = np.nonzero(ok)[0]
+        lo = (n[ok] - 1) // 2
+        hi = n[ok] // 2
+        out[ok] = 0.5 * (z[rows, lo] + z[rows, hi])
+    return out
+
+
+@dataclass
+class TargetState:
+    particles: np.ndarray
+    weights: np.ndarray
+    ref_half: np.ndarray  # (2,) half width/height at scale 1
+    model: np.ndarray  # reference histogram
+    depth: float | None  # tracked depth (m) of the target's surface
+    estimate: np.ndarray  # (6,) state
+    score: float = 1.0  # Bhattacharyya coefficient at the estimate
+    fg_share: float = 1.0
+    misses: int = 0
+    age: int = 0
+
+
+class TargetTracker:
+    """``init(...)`` from a box, then ``process(bins, depth, exclude=None)`` per frame."""
+
+    def __init__(self, name: str, options: TargetOptions, hist: HistogramOptions,
+                 rng: np.random.Generator) -> None:
+        self.name = name
+        self.options = options
+        self.hist = hist
+        self.rng = rng
+        self.state: TargetState | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def active(self) -> bool:
+        return self.state is not None
+
+    @property
+    def lost(self) -> bool:
+        return self.state is not None and self.state.misses >= self.options.lost_frames
+
+    def reset(self) -> None:
+        self.state = None
+
+    def init(self, bins: np.ndarray, centre: tuple[float, float], half: tuple[float, float],
+             depth: np.ndarray | None = None, model: np.ndarray | None = None,
+             velocity: tuple[float, float] = (0.0, 0.0)) -> bool:
+        """Start on the box ``centre`` +- ``half``; False if it holds no foreground colour."""
+        o = self.options
+        m = model if model is not None else model_histogram(bins, centre, half, self.hist)
+        if m.sum() <= 0:
+            return False
+        p = pf.init_particles(o.n_particles, centre[0], centre[1], self.rng,
+                              spread=max(1.0, 0.1 * min(half)))
+        p[:, pf.VX], p[:, pf.VY] = velocity
+        z = None
+        if depth is not None:
+            zz = box_depths(depth, np.array([centre]), np.array([half]), o.depth_grid,
+                            o.depth_core)[0]
+            z = float(zz) if np.isfinite(zz) else None
+        est = np.array([centre[0], centre[1], 1.0, 1.0, velocity[0], velocity[1]])
+        self.state = TargetState(p, np.full(o.n_particles, 1.0 / o.n_particles),
+                                 np.asarray(half, float), m, z, est)
+        return True
+
+    # ------------------------------------------------------------------ per frame
+    def boxes(self, particles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = self.state
+        assert s is not None
+        half = particles[:, [pf.SX, pf.SY]] * s.ref_half[None, :]
+        return particles[:, :2], half
+
+    def process(self, bins: np.ndarray, depth: np.ndarray | None = None,
+                penalty=None) -> TargetState | None:
+        """Advance one frame. ``penalty(centres, half) -> (N,) factors`` may down-weight
+        particles (e.g. a hand's particles on the other hand)."""
+        s = self.state
+        if s is None:
+            return None
+        o = self.options
+        if pf.effective_sample_size(s.weights) < o.resample_ess * o.n_particles + 1e-9:
+            idx = pf.systematic_resample(s.weights, self.rng)
+            s.particles = s.particles[idx]
+            s.weights = np.full(o.n_particles, 1.0 / o.n_particles)
+        p = pf.predict(s.particles, o.motion, self.rng)
+        centres, half = self.boxes(p)
+        hists = box_histograms(bins, centres, half, self.hist)
+        bc = bhattacharyya(s.model[None, :], hists)
+        if o.paper_weights:
+            w = 1.0 / np.maximum(np.sqrt(np.maximum(0.0, 1.0 - bc)), 1e-3)
+        else:
+            w = np.exp(-o.colour_lambda * (1.0 - bc))
+        zs = None
+        if o.use_depth and depth is not None and s.depth is not None:
+            zs = box_depths(depth, centres, half, o.depth_grid, o.depth_core)
+            dz = (zs - s.depth) / o.sigma_depth_m
+            w = w * np.where(np.isfinite(dz), np.exp(-0.5 * np.minimum(dz * dz, 50.0)),
+                             o.no_depth_factor)
+        if penalty is not None:
+            w = w * penalty(centres, half)
+        w = w * s.weights
+        if not np.any(w > 0) or not np.all(np.isfinite(w)):
+            w = np.ones_like(w)
+        s.weights = pf.normalise(w)
+        s.particles = p
+        est = pf.estimate(p, s.weights)
+        s.estimate = est
+        eh = est[[pf.SX, pf.SY]] * s.ref_half
+        h_est = box_histograms(bins, est[None, :2], eh[None, :], self.hist)[0]
+        s.fg_share = float(h_est.sum())
+        s.score = float(bhattacharyya(s.model, h_est))
+        s.age += 1
+        good = s.score >= o.lost_bc and s.fg_share >= o.min_foreground
+        s.misses = 0 if good else s.misses + 1
+        if depth is not None:
+            z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core)[0]
+            if np.isfinite(z):
+                s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
+        if o.model_update > 0 and s.score >= o.update_min_bc and s.fg_share > 0:
+            s.model = (1 - o.model_update) * s.model + o.model_update * normalised(h_est)
+        return s
+
+    # ------------------------------------------------------------------ views
+    def box(self) -> tuple[float, float, float, float] | None:
+        """x, y, w, h of the estimate in working pixels."""
+        s = self.state
+        if s is None:
+            return None
+        hw, hh = s.estimate[pf.SX] * s.ref_half[0], s.estimate[pf.SY] * s.ref_half[1]
+        return (s.estimate[0] - hw, s.estimate[1] - hh, 2 * hw, 2 * hh)

@@ -312,7 +312,8 @@ def test_aloe_real_pair_is_dense_consistent_and_plausible(shared_data):
 
 
 def test_motorcycle_real_pair_against_middlebury_ground_truth():
-    skdata = pytest.importorskip("skimage.data") if False else __import__("skimage.data").data
+    from skimage import data as skdata  # Middlebury 2014 "Motorcycle", shipped by scikit-image
+
     left, right, gt = skdata.stereo_motorcycle()
     left = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)
     right = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)

@@ -32,6 +32,9 @@ class Source(abc.ABC):
 
     info: SourceInfo
     calibration: Calibration
+    #: one line for the user when the calibration was assumed or is doubtful, e.g.
+    #: "no calib.yaml: assuming a 60 degree horizontal field of view"; None when it is real
+    calibration_note: str | None = None
 
     @abc.abstractmethod
     def read(self) -> Frame | None:

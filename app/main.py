@@ -1,0 +1,104 @@
+"""``bodydesk`` with no subcommand: the application window.
+
+``run(args)`` opens the window on ``args.source`` (or what :func:`app.window.startup_spec`
+chooses), and with ``--screenshot FILE.png --quit-after SECONDS`` saves a picture of the whole
+window (3D pane included) just before quitting and exits 0.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from pathlib import Path
+
+log = logging.getLogger("bodydesk.gui")
+
+
+def configure_pyqtgraph() -> None:
+    """Global pyqtgraph settings, set once before any widget exists."""
+    import pyqtgraph as pg
+
+    pg.setConfigOptions(imageAxisOrder="row-major", antialias=True)
+
+
+def _application():
+    from PySide6 import QtWidgets
+
+    app = QtWidgets.QApplication.instance()
+    if app is None:
+        app = QtWidgets.QApplication(sys.argv[:1])
+    app.setApplicationName("bodydesk")
+    app.setOrganizationName("bodydesk")
+    return app
+
+
+def grab_window(window):
+    """The whole window as a QPixmap, the 3D pane's native GL surface painted in."""
+    from PySide6 import QtCore, QtGui
+
+    pix = window.grab()
+    scene = getattr(window, "scene", None)
+    if scene is not None and hasattr(scene, "grab_image") and scene.widget.isVisible():
+        img = scene.grab_image()
+        if not img.isNull():
+            top_left = scene.widget.mapTo(window, QtCore.QPoint(0, 0))
+            painter = QtGui.QPainter(pix)
+            target = QtCore.QRect(top_left * pix.devicePixelRatio(), scene.widget.size()
+                                  * pix.devicePixelRatio())
+            painter.drawImage(target, img)
+            painter.end()
+    return pix
+
+
+def save_screenshot(window, path: str | os.PathLike) -> Path:
+    """Save the whole window (GL pane included) as an image."""
+    from tracker.errors import InputError
+
+    path = Path(path)
+    if path.parent and not path.parent.is_dir():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    if not grab_window(window).save(str(path)):
+        raise InputError(f"{path}: cannot save the screenshot (is the folder writable and the "
+                         "name ending in .png?)")
+    return path
+
+
+def run(args) -> int:
+    from PySide6 import QtCore
+
+    from tracker.errors import InputError
+
+    from .worker import setup_logging
+
+    quit_after = getattr(args, "quit_after", None)
+    screenshot = getattr(args, "screenshot", None)
+    if quit_after is not None and quit_after < 0:
+        raise InputError("--quit-after must be a positive number of seconds")
+    if screenshot is not None and quit_after is None:
+        quit_after = 5.0
+    setup_logging()
+    configure_pyqtgraph()
+    app = _application()
+    from .window import MainWindow
+
+    window = MainWindow(getattr(args, "source", None))
+    window.show()
+    result = {"code": 0}
+
+    def finish() -> None:
+        if screenshot:
+            try:
+                p = save_screenshot(window, screenshot)
+                print(f"bodydesk: screenshot saved to {p} (display {window.display_fps:.1f} fps, "
+                      f"engine {window.worker.latest.engine_fps if window.worker and window.worker.latest else 0:.1f} fps)",
+                      file=sys.stderr)
+            except InputError as exc:
+                print(f"bodydesk: {exc.message}", file=sys.stderr)
+                result["code"] = 2
+        window.close()
+
+    if quit_after is not None:
+        QtCore.QTimer.singleShot(int(quit_after * 1000), finish)
+    app.exec()
+    return result["code"]

@@ -1,0 +1,152 @@
+"""``bodydesk record`` and ``bodydesk sources`` as the user runs them (subprocesses with fake
+cameras through BODYDESK_FAKE_DEVICES), including Ctrl-C and SIGTERM mid-recording."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from app.cli import main
+from tracker.errors import InputError
+from tracker.recording import RecordingReader
+from tracker.sources.devices import ENV_FAKE, frame_counter
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def env(fakes: str, tmp_path: Path) -> dict:
+    e = dict(os.environ)
+    e[ENV_FAKE] = fakes
+    e["BODYDESK_CONFIG_DIR"] = str(tmp_path / "cfg")
+    return e
+
+
+def bodydesk(*args: str, fakes: str, tmp_path: Path, timeout: float = 60):
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, env=env(fakes, tmp_path))
+
+
+def wait_for_frames(out: Path, n: int, p: subprocess.Popen, timeout: float = 30) -> int:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        assert p.poll() is None, p.communicate()
+        try:
+            k = json.loads((out / "meta.json").read_text())["frames"]
+            if k >= n:
+                return k
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"{out} never reached {n} frames")
+
+
+@pytest.mark.parametrize("sig, name", [(signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM")])
+def test_record_stops_cleanly_on_signal(tmp_path, sig, name):
+    out = tmp_path / "rec"
+    p = subprocess.Popen([sys.executable, "-m", "app", "record", "stereo:0,1", str(out)],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=env("0:size=64x48,fps=60;1:size=64x48,fps=60", tmp_path))
+    try:
+        wait_for_frames(out, 8, p)
+        p.send_signal(sig)
+        stdout, stderr = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, stderr
+    line = stdout.strip().splitlines()[-1]
+    saved = int(line.split()[1])
+    assert line.startswith(f"saved {saved} frames to {out}") and f"stopped by {name}" in line
+    r = RecordingReader(out)
+    assert len(r) == saved >= 8 and r.kind == "stereo"
+    frames = list(r)
+    assert len(frames) == saved and r.problems == []
+    # grabbed together: left and right carry the same fake frame counter
+    assert all(frame_counter(f.color) == frame_counter(f.right) for f in frames)
+    assert [frame_counter(f.color) for f in frames] == list(range(saved))  # nothing dropped
+    assert np.all(np.diff(r.timestamps) > 0)
+    assert r.meta.extra["source"] == "stereo:0,1" and r.meta.extra["calibration_assumed"] is True
+    assert "uncalibrated" in stderr
+
+
+def test_record_frames_from_a_fake_camera(tmp_path):
+    out = tmp_path / "rec"
+    res = bodydesk("record", "camera:0", str(out), "--frames", "12", fakes="0:size=32x24,fps=0",
+                   tmp_path=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().startswith(f"saved 12 frames to {out}")
+    r = RecordingReader(out)
+    assert len(r) == 12 and r.kind == "mono" and r.calibration_note is not None
+    assert [frame_counter(f.color) for f in r] == list(range(12))
+
+
+def test_record_a_video_until_it_ends_and_refuse_non_empty_out(tmp_path):
+    clip = tmp_path / "clip.avi"
+    vw = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, (64, 48))
+    for i in range(9):
+        vw.write(np.full((48, 64, 3), 20 * i, np.uint8))
+    vw.release()
+    out = tmp_path / "rec"
+    assert main(["record", f"video:{clip}", str(out)]) == 0
+    r = RecordingReader(out)
+    assert len(r) == 9 and r.fps == pytest.approx(25.0)
+    np.testing.assert_allclose(r.timestamps, np.arange(9) / 25.0, atol=1e-6)
+    # again without --overwrite: refused, exit code 2, the recording untouched
+    res = bodydesk("record", f"video:{clip}", str(out), fakes="", tmp_path=tmp_path)
+    assert res.returncode == 2 and "not empty" in res.stderr and "--overwrite" in res.stderr
+    assert "Traceback" not in res.stderr and len(RecordingReader(out)) == 9
+    assert main(["record", f"video:{clip}", str(out), "--overwrite", "--frames", "4"]) == 0
+    assert len(RecordingReader(out)) == 4
+
+
+def test_record_seconds_limit(tmp_path):
+    out = tmp_path / "rec"
+    t0 = time.monotonic()
+    res = bodydesk("record", "camera:0", str(out), "--seconds", "0.5", fakes="0:fps=40",
+                   tmp_path=tmp_path)
+    assert res.returncode == 0, res.stderr
+    n = len(RecordingReader(out))
+    assert 8 <= n <= 30 and time.monotonic() - t0 < 30
+    assert RecordingReader(out).fps == pytest.approx(40, rel=0.3)  # measured rate
+
+
+def test_unplugged_camera_keeps_the_frames_and_fails(tmp_path):
+    out = tmp_path / "rec"
+    res = bodydesk("record", "camera:0", str(out), fakes="0:fps=0,unplug_after=7",
+                   tmp_path=tmp_path)
+    assert res.returncode == 3, res.stderr
+    assert "stopped delivering frames" in res.stderr and "7 frames before it are saved" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert len(list(RecordingReader(out))) == 7
+
+
+def test_record_bad_arguments(tmp_path):
+    with pytest.raises(InputError, match="--frames must be positive"):
+        from tracker.commands import record
+        import argparse
+        record.run(argparse.Namespace(source="camera:0", out=str(tmp_path / "x"), seconds=None,
+                                      frames=0, overwrite=False, realtime=False, max_queue=4))
+    res = bodydesk("record", "camera:5", str(tmp_path / "x"), fakes="0:fps=0", tmp_path=tmp_path)
+    assert res.returncode == 3 and "camera 5" in res.stderr and "no such camera" in res.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_sources_command_lists_fake_cameras(tmp_path):
+    res = bodydesk("sources", fakes="0:size=320x240;1:size=320x240", tmp_path=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "camera:0" in res.stdout and "stereo:0,1" in res.stdout and "320x240" in res.stdout
+    res = bodydesk("sources", "--json", fakes="0:size=320x240", tmp_path=tmp_path)
+    rows = [json.loads(line) for line in res.stdout.splitlines()]
+    assert rows[0] == {"spec": "camera:0", "kind": "mono", "live": True, "frames": None,
+                       "fps": None, "description": rows[0]["description"]}
+    res = bodydesk("sources", fakes=";", tmp_path=tmp_path)  # fakes on, but no camera
+    assert res.returncode == 0 and "no cameras found" in res.stdout

@@ -1,0 +1,132 @@
+"""``bodydesk record SOURCE OUT``: write what a source delivers into a recording folder."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from ..errors import BodydeskError, DeviceError, InputError
+
+HELP = "record a camera, stereo rig, RealSense, video or synthetic scene into a recording folder"
+DESCRIPTION = (
+    "Reads SOURCE (see 'bodydesk sources' for the specs) and writes a recording folder OUT "
+    "(format in docs/recording-format.md) from a writer thread, until the source ends, --seconds "
+    "or --frames is reached, or Ctrl-C / SIGTERM. The folder is a valid recording at every "
+    "moment; after Ctrl-C or SIGTERM every frame captured so far is saved and the exit code is "
+    "0. Frames are never dropped by the writer: if the disk cannot keep up, capture waits (a "
+    "live camera then drops frames itself, seen as gaps in timestamps.csv) and the summary says "
+    "so.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("source", metavar="SOURCE", help="what to record, e.g. camera:0, stereo:0,1, "
+                                                    "realsense, video:clip.mp4, synthetic:calm")
+    p.add_argument("out", metavar="OUT", help="the recording folder to write (new or empty)")
+    p.add_argument("--seconds", type=float, metavar="S", help="stop after S seconds of capture")
+    p.add_argument("--frames", type=int, metavar="N", help="stop after N frames")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace OUT if it is an existing recording")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace recordings, videos and synthetic scenes at their frame rate "
+                        "(live cameras always run at their own rate)")
+    p.add_argument("--max-queue", type=int, default=64, metavar="N",
+                   help="frames the writer thread may fall behind before capture waits "
+                        "(default 64)")
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
+        raise InputError(f"{out}: exists and is not empty; choose another folder or pass "
+                         f"--overwrite")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..recording import RecordingWriter, ThreadedRecordingWriter
+    from ..sources import open_source
+
+    if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise InputError(f"--seconds must be a positive number, got {args.seconds}")
+    if args.frames is not None and args.frames <= 0:
+        raise InputError(f"--frames must be positive, got {args.frames}")
+    if args.max_queue < 1:
+        raise InputError(f"--max-queue must be at least 1, got {args.max_queue}")
+    out = Path(args.out)
+    _check_out(out, args.overwrite)
+
+    stop = threading.Event()
+    why: list[str] = []
+
+    def on_signal(signum, _frame):
+        if not why:
+            why.append({signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}.get(signum, "signal"))
+        stop.set()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    source = writer = tw = None
+    failure: BodydeskError | None = None
+    n = 0
+    t_first = t_last = None
+    try:
+        source = open_source(args.source, realtime=args.realtime)
+        if stop.is_set():
+            raise KeyboardInterrupt
+        cal = source.calibration
+        if source.calibration_note:
+            print(f"bodydesk: note: {source.calibration_note}", file=sys.stderr)
+        extra = {"source": args.source}
+        if cal.assumed and source.info.kind != "mono":
+            extra["calibration_assumed"] = True
+        writer = RecordingWriter(out, source.info.kind, cal, source.info.fps or 30.0,
+                                 overwrite=args.overwrite, extra_meta=extra)
+        tw = ThreadedRecordingWriter(writer, max_queue=args.max_queue)
+        print(f"recording {source.info.description} to {out} (Ctrl-C to stop)",
+              file=sys.stderr, flush=True)
+        wall0 = time.monotonic()
+        while not stop.is_set():
+            if args.frames is not None and n >= args.frames:
+                break
+            if args.seconds is not None and time.monotonic() - wall0 >= args.seconds:
+                break
+            try:
+                frame = source.read()
+            except DeviceError as exc:
+                failure = exc
+                break
+            if frame is None:
+                break
+            tw.submit(frame)
+            n += 1
+            t_first = frame.t if t_first is None else t_first
+            t_last = frame.t
+    except KeyboardInterrupt:
+        why.append("Ctrl-C")
+    finally:
+        if source is not None:
+            source.close()
+        try:
+            if tw is not None:
+                if source is not None and source.info.live and n > 1 and t_last > t_first:
+                    writer.fps = round((n - 1) / (t_last - t_first), 3)  # measured rate
+                tw.close()
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+    if tw is None:
+        print(f"stopped by {why[0] if why else 'a signal'} before the first frame; nothing saved",
+              flush=True)
+        return 0
+    saved = tw.frames_written
+    span = f", {t_last - t_first:.1f} s" if n > 1 else ""
+    stopped = f"; stopped by {why[0]}" if why else ""
+    print(f"saved {saved} frame{'s' if saved != 1 else ''} to {out}{span}{stopped}", flush=True)
+    if tw.blocked_submits:
+        print(f"bodydesk: the disk could not keep up: capture waited {tw.blocked_seconds:.1f} s "
+              f"for the writer ({tw.blocked_submits} times)", file=sys.stderr)
+    if failure is not None:
+        raise type(failure)(f"{failure.message} (the {saved} frames before it are saved in {out})")
+    return 0

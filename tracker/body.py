@@ -34,7 +34,7 @@ class BodyOptions:
     # offsets from the head centre in units of the face width (x out, y down)
     shoulder_half_width: float = 1.2
     shoulder_drop: float = 1.55
-    torso_drop: float = 2.6
+    torso_drop: float = 2.8
     # the paper's bone proportions: upper arm 2.2, forearm 1.9 head heights
     upper_arm: float = 2.2
     forearm: float = 1.9

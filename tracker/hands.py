@@ -65,6 +65,7 @@ class HandFinder:
                  skin: SkinOptions | None = None) -> None:
         self.options = options or HandFinderOptions()
         self.skin = skin or SkinOptions()
+        self.last_mask: np.ndarray | None = None  # the last skin mask (working resolution)
 
     def skin_mask(self, bgr: np.ndarray, foreground: np.ndarray | None, model: SkinModel,
                   head_box: tuple[float, float, float, float] | None) -> np.ndarray:
@@ -86,6 +87,7 @@ class HandFinder:
                 hand_half: float, shoulders: dict[str, tuple[float, float]],
                 rng: np.random.Generator) -> list[HandCandidate]:
         m = self.skin_mask(bgr, foreground, model, head_box)
+        self.last_mask = m
         ys, xs = np.nonzero(m)
         area = (2 * hand_half) ** 2
         min_size = max(4, int(self.skin.min_cluster_frac * area))

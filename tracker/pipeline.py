@@ -73,6 +73,7 @@ class TrackerOptions:
     hand_exclusion: float = 0.8  # weight lost by a hand particle on the other hand
     face_exclusion_mono: float = 0.6  # weight lost by a hand particle on the face (no depth)
     head_uv_offset: float = 0.0  # head point below the face box centre, in box heights
+    cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
     name: str = "default"
@@ -142,6 +143,7 @@ class Tracker:
                       "right_hand": HandTracker("right", options.hand, options.histogram,
                                                 self.rng)}
         self.body = BodyModel(cal, options.body)
+        self._thumb: np.ndarray | None = None
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -159,6 +161,7 @@ class Tracker:
         self._last_hand: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._merge = {h: 0 for h in HANDS}
         self._frames = 0
+        self._clusters: list[tuple[float, float]] = []
 
     def reset(self) -> None:
         """Forget the person (the background model is kept)."""
@@ -214,6 +217,12 @@ class Tracker:
         if mean < o.dark_frame or mean > o.bright_frame:
             tm["prepare"] = (time.perf_counter() - t0) * 1e3
             return self._empty(frame, "black or saturated frame: skipped", tm, depth_m)
+        if self._shot_cut(small):
+            # a video cut to another scene: the background and the person are new
+            if self.foreground is not None:
+                self.foreground.relearn()
+            self._reset_state()
+            msg = "shot cut: background and person forgotten"
         depth_w = None
         if depth_m is not None:
             step = int(round(1.0 / self.scale))
@@ -269,6 +278,18 @@ class Tracker:
                            timings_ms=tm, message=msg)
 
     # ------------------------------------------------------------------ pieces
+    def _shot_cut(self, small: np.ndarray) -> bool:
+        """True when this frame is unrelated to the previous one (correlation of 40x30 grey
+        thumbnails below ``cut_correlation``; a lighting change keeps the correlation high)."""
+        g = cv2.resize(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY), (40, 30),
+                       interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
+        g -= g.mean()
+        n = float(np.linalg.norm(g))
+        prev, self._thumb = self._thumb, (g / n if n > 1e-3 else None)
+        if prev is None or self._thumb is None:
+            return False
+        return float(prev @ self._thumb) < self.options.cut_correlation
+
     def _person_hint(self) -> np.ndarray | None:
         """Boxes of the tracked targets (full resolution), so that a person present from the
         start is not learned into the background."""
@@ -443,8 +464,8 @@ class Tracker:
                                    min_sep=2.0 * half)
         bins = None
         for name, j in assign.items():
-            if bins is None:
-                bins = bin_image(small, self.options.histogram, fg_w)
+            if bins is None:  # the hands' reference histograms hold skin pixels only
+                bins = bin_image(small, self.options.histogram, self.finder.last_mask)
             c = cands[j].centre
             self.hands[name].init(bins, c, (half, half), None)
             self._last_hand[name] = c

@@ -35,6 +35,7 @@ class TargetOptions:
     depth_grid: int = 5
     depth_core: float = 0.6  # central fraction of the box sampled for depth
     model_update: float = 0.02  # reference histogram adaptation per frame
+    anchor: float = 0.5  # share of the initial histogram kept in the reference (no drift)
     update_min_bc: float = 0.7  # adapt only while the match is at least this good
     lost_bc: float = 0.35  # below this the frame counts as a miss
     lost_frames: int = 8  # this many misses in a row: the target is lost
@@ -46,6 +47,8 @@ class TargetOptions:
             raise ValueError("TargetOptions.n_particles must be >= 2")
         if self.colour_lambda <= 0 or self.sigma_depth_m <= 0:
             raise ValueError("TargetOptions: colour_lambda and sigma_depth_m must be > 0")
+        if not 0 <= self.anchor <= 1:
+            raise ValueError("TargetOptions.anchor lies in [0, 1]")
         if not 0 <= self.model_update < 1:
             raise ValueError("TargetOptions.model_update lies in [0, 1)")
         if self.lost_frames < 1:
@@ -77,7 +80,9 @@ class TargetState:
     particles: np.ndarray
     weights: np.ndarray
     ref_half: np.ndarray  # (2,) half width/height at scale 1
-    model: np.ndarray  # reference histogram
+    model: np.ndarray  # reference histogram (what the particles are compared with)
+    initial: np.ndarray  # the histogram the target was started from
+    adapted: np.ndarray  # the slowly adapted histogram
     depth: float | None  # tracked depth (m) of the target's surface
     estimate: np.ndarray  # (6,) state
     score: float = 1.0  # Bhattacharyya coefficient at the estimate
@@ -127,7 +132,7 @@ class TargetTracker:
             z = float(zz) if np.isfinite(zz) else None
         est = np.array([centre[0], centre[1], 1.0, 1.0, velocity[0], velocity[1]])
         self.state = TargetState(p, np.full(o.n_particles, 1.0 / o.n_particles),
-                                 np.asarray(half, float), m, z, est)
+                                 np.asarray(half, float), m.copy(), m.copy(), m.copy(), z, est)
         return True
 
     # ------------------------------------------------------------------ per frame
@@ -184,7 +189,8 @@ class TargetTracker:
             if np.isfinite(z):
                 s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
         if o.model_update > 0 and s.score >= o.update_min_bc and s.fg_share > 0:
-            s.model = (1 - o.model_update) * s.model + o.model_update * normalised(h_est)
+            s.adapted = (1 - o.model_update) * s.adapted + o.model_update * normalised(h_est)
+            s.model = o.anchor * s.initial + (1 - o.anchor) * s.adapted
         return s
 
     # ------------------------------------------------------------------ views

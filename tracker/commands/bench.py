@@ -1,0 +1,242 @@
+"""``bodydesk bench accuracy|speed``: the tracker's accuracy on the synthetic scenarios and its
+speed at 640x480, each beside the paper's configuration (:meth:`TrackerOptions.paper`).
+
+- ``accuracy``: renders every scenario (300 frames, fixed seeds), tracks it with the default and
+  the ``paper`` configuration in the same run, and prints the evaluation tables.
+- ``speed``: per-stage median milliseconds and end-to-end frames per second with the frames
+  already decoded in memory, the CPU model and core count, and the resident memory.
+
+Each subcommand is a pair ``(add_arguments, run)`` in :data:`SUBCOMMANDS`, so further benches
+(e.g. gestures) are one entry more.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+from typing import Callable
+
+import numpy as np
+
+HELP = "measure the tracker: accuracy on the synthetic scenarios, or speed"
+DESCRIPTION = HELP + " (each beside the paper's configuration)"
+
+#: fixed seed per scenario, so that every run renders the same scenes
+SEED = 7
+CONFIGS = ("default", "paper")
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def resident_mb() -> float:
+    """Current resident set size in MB (Linux /proc; else the peak from getrusage)."""
+    try:
+        with open("/proc/self/status", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def options_for(config: str):
+    from ..pipeline import TrackerOptions
+
+    return TrackerOptions.paper() if config == "paper" else TrackerOptions()
+
+
+def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: bool = False):
+    """Frames and ground truth of one synthetic scenario, in memory."""
+    from ..synth import SyntheticSource
+
+    src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
+    out = []
+    while True:
+        f = src.read()
+        if f is None:
+            break
+        out.append(f)
+    gt = [src.ground_truth(i) for i in range(len(out))]
+    labels = src.gestures() if hasattr(src, "gestures") else None
+    cal = src.calibration
+    fps = float(getattr(src.info, "fps", None) or 30.0)
+    src.close()
+    return cal, out, gt, labels, fps
+
+
+def track_frames(cal, frames, config: str, seed: int = 0):
+    from ..pipeline import Tracker
+
+    tr = Tracker(cal, options_for(config), seed=seed)
+    results = [tr.process(f) for f in frames]
+    return results
+
+
+# ------------------------------------------------------------------------------ accuracy
+def add_accuracy(p) -> None:
+    p.add_argument("--kind", choices=("rgbd", "stereo", "mono"), default="rgbd")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--scenarios", nargs="+", metavar="NAME",
+                   help="which scenarios (default: all, plus calm with the person present "
+                        "from frame 0)")
+    p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
+    p.add_argument("--json", action="store_true", help="also print one JSON object per run")
+
+
+def scenario_list(names):
+    from ..synth import SCENARIOS
+
+    allnames = list(SCENARIOS() if callable(SCENARIOS) else SCENARIOS)
+    if not names:
+        return [(n, False) for n in allnames] + [("calm", True)]
+    out = []
+    for n in names:
+        present = n.endswith("+present")
+        base = n[: -len("+present")] if present else n
+        if base not in allnames:
+            from ..errors import InputError
+
+            raise InputError(f"unknown scenario {base!r}; the scenarios are "
+                             f"{', '.join(allnames)} (append +present for the variant with "
+                             f"the person there from frame 0)")
+        out.append((base, present))
+    return out
+
+
+def run_accuracy(args) -> int:
+    import json
+
+    from ..evaluation import evaluate
+
+    print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "
+          f"seed {SEED}, configurations {', '.join(args.configs)}")
+    summary = []
+    for scenario, present in scenario_list(args.scenarios):
+        label = scenario + (" (present from frame 0)" if present else "")
+        t0 = time.perf_counter()
+        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, present=present)
+        t_render = time.perf_counter() - t0
+        for config in args.configs:
+            t1 = time.perf_counter()
+            res = track_frames(cal, frames, config)
+            dt = time.perf_counter() - t1
+            preds = [r.frame_json() for r in res]
+            rep = evaluate(gt, preds, fps=fps, labels=labels)
+            print(f"\n== {label} / {args.kind} / {config}  ({len(frames)} frames, render "
+                  f"{t_render:.1f} s, track {dt:.1f} s = {len(frames) / max(dt, 1e-9):.0f} fps)")
+            print(rep.table())
+            d = rep.to_dict()
+            summary.append((label, config, d))
+            if args.json:
+                print(json.dumps({"scenario": label, "kind": args.kind, "config": config,
+                                  **d}))
+        del frames
+        sys.stdout.flush()
+    _print_summary(summary, args.kind)
+    return 0
+
+
+def _get(d: dict, *path, default=float("nan")):
+    cur = d
+    for k in path:
+        if not isinstance(cur, dict) or k not in cur:
+            return default
+        cur = cur[k]
+    return cur if cur is not None else default
+
+
+def _print_summary(summary, kind: str) -> None:
+    print(f"\n== summary ({kind}): accuracy % head / left hand / right hand, mean px error, "
+          f"median 3D error cm (head, hands, elbows)")
+    for label, config, d in summary:
+        acc = [100 * _get(d, "joints", j, "accuracy") for j in ("head", "left_hand", "right_hand")]
+        px = [_get(d, "joints", j, "mean_px") for j in ("head", "left_hand", "right_hand")]
+        e3 = [100 * _get(d, "joints", j, "median_3d_m") for j in
+              ("head", "left_hand", "right_hand", "left_elbow", "right_elbow")]
+        print(f"{label:32s} {config:8s} acc {acc[0]:5.1f} {acc[1]:5.1f} {acc[2]:5.1f}  "
+              f"px {px[0]:4.1f} {px[1]:4.1f} {px[2]:4.1f}  "
+              f"3D {e3[0]:4.1f} {e3[1]:4.1f} {e3[2]:4.1f} {e3[3]:4.1f} {e3[4]:4.1f}")
+
+
+# ------------------------------------------------------------------------------ speed
+def add_speed(p) -> None:
+    p.add_argument("--kind", choices=("rgbd", "stereo", "mono"), default="rgbd")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--scenario", default="calm")
+    p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
+
+
+def run_speed(args) -> int:
+    import cv2
+
+    print(f"bodydesk bench speed: kind {args.kind}, scenario {args.scenario}, {args.frames} "
+          f"frames at 640x480 pre-decoded in memory")
+    print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads "
+          f"{cv2.getNumThreads()}; numpy {np.__version__}")
+    cal, frames, gt, _, _ = render(args.scenario, args.kind, args.frames)
+    if cal.size != (640, 480):
+        print(f"note: the scene renders at {cal.width}x{cal.height}")
+    rows = {}
+    for config in args.configs:
+        from ..pipeline import Tracker
+
+        tr = Tracker(cal, options_for(config), seed=0)
+        for f in frames[:10]:  # warm-up (caches, lazy imports)
+            tr.process(f)
+        tr = Tracker(cal, options_for(config), seed=0)
+        per: dict[str, list[float]] = {}
+        t0 = time.perf_counter()
+        for f in frames:
+            r = tr.process(f)
+            for k, v in r.timings_ms.items():
+                per.setdefault(k, []).append(v)
+        wall = time.perf_counter() - t0
+        rows[config] = ({k: float(np.median(v)) for k, v in per.items()},
+                        len(frames) / wall, wall / len(frames) * 1e3)
+    stages = list(dict.fromkeys(k for r in rows.values() for k in r[0]))
+    print(f"\n{'stage (median ms)':20s}" + "".join(f"{c:>12s}" for c in rows))
+    for s in stages:
+        print(f"{s:20s}" + "".join(f"{rows[c][0].get(s, float('nan')):12.2f}" for c in rows))
+    print(f"{'mean ms/frame':20s}" + "".join(f"{rows[c][2]:12.2f}" for c in rows))
+    print(f"{'end-to-end fps':20s}" + "".join(f"{rows[c][1]:12.1f}" for c in rows))
+    print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "
+          f"frames held in memory, about "
+          f"{sum(f.color.nbytes + (0 if f.depth is None else f.depth.nbytes) + (0 if f.right is None else f.right.nbytes) for f in frames) / 2**20:.0f} MB)")
+    return 0
+
+
+#: name -> (add_arguments, run)
+SUBCOMMANDS: dict[str, tuple[Callable, Callable]] = {
+    "accuracy": (add_accuracy, run_accuracy),
+    "speed": (add_speed, run_speed),
+}
+
+
+def add_arguments(p) -> None:
+    sub = p.add_subparsers(dest="bench", metavar="WHAT", required=True)
+    for name, (add, fn) in SUBCOMMANDS.items():
+        sp = sub.add_parser(name, help=(fn.__doc__ or name).strip().splitlines()[0])
+        add(sp)
+        sp.set_defaults(_bench=fn)
+
+
+def run(args) -> int:
+    return int(args._bench(args) or 0)
+
+
+run_accuracy.__doc__ = "accuracy on every synthetic scenario, default beside paper"
+run_speed.__doc__ = "per-stage milliseconds and frames per second at 640x480"

@@ -34,6 +34,7 @@ import io
 import json
 import logging
 import math
+import operator
 import os
 import queue
 import shutil
@@ -71,6 +72,8 @@ ASSUMED_NOTE = "no calib.yaml: assuming a 60 degree horizontal field of view"
 _PNG_SIG = b"\x89PNG\r\n\x1a\n"
 _PNG_END = b"IEND\xaeB`\x82"
 _REQUIRED_META = ("format", "version", "kind", "fps", "frames")
+#: meta.json and gestures.json are small; refuse to read a huge file posing as one
+MAX_SMALL_FILE_BYTES = 1 << 20
 
 
 def frame_name(i: int) -> str:
@@ -299,7 +302,7 @@ class RecordingReader:
         if not meta_path.is_file():
             raise InputError(f"{self.path / META}: not found; a recording folder needs meta.json "
                              f"(is {self.path} a recording?)")
-        text = self._read_text(META)
+        text = self._read_text(META, MAX_SMALL_FILE_BYTES)
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -321,7 +324,7 @@ class RecordingReader:
             raise InputError(f"{self.path / CALIB}: not found; a {self.kind} recording needs its "
                              f"calibration (only mono recordings may omit it)")
         for folder in FOLDERS[self.kind]:
-            p = self.path / folder
+            p = self._inside(folder)
             if self.meta.frames > 0 and not p.is_dir():
                 raise InputError(f"{p}: image folder not found; a {self.kind} recording has "
                                  f"{' and '.join(f + '/' for f in FOLDERS[self.kind])}")
@@ -339,9 +342,12 @@ class RecordingReader:
                              f"refusing to read it")
         return p
 
-    def _read_bytes(self, rel: str) -> bytes:
+    def _read_bytes(self, rel: str, limit: int | None = None) -> bytes:
         p = self._inside(rel)
         try:
+            if limit is not None and p.stat().st_size > limit:
+                raise InputError(f"{p}: is {p.stat().st_size} bytes, far too large for this file "
+                                 f"(at most {limit}); is it really a recording's {p.name}?")
             return p.read_bytes()
         except FileNotFoundError:
             raise InputError(f"{p}: not found") from None
@@ -350,8 +356,8 @@ class RecordingReader:
         except OSError as exc:
             raise InputError(f"{p}: cannot be read ({exc.strerror or exc})") from None
 
-    def _read_text(self, rel: str) -> str:
-        data = self._read_bytes(rel)
+    def _read_text(self, rel: str, limit: int | None = None) -> str:
+        data = self._read_bytes(rel, limit)
         try:
             return data.decode("utf-8")
         except UnicodeDecodeError:
@@ -380,18 +386,20 @@ class RecordingReader:
     def _image(self, folder: str, i: int, *, depth: bool) -> np.ndarray:
         rel = f"{folder}/{frame_name(i)}"
         src = str(self.path / rel)
-        img = decode_png(self._read_bytes(rel), src, depth=depth)
-        h, w = img.shape[:2]
+        data = self._read_bytes(rel)
         cal = self.calibration
-        if (w, h) != (cal.width, cal.height):
+        # check the size in the PNG header before decoding (no decompression bombs)
+        size = png_size(data)
+        if size is not None and size != (cal.width, cal.height):
             why = ("assumed from the first frame" if self.calibration_note else "in calib.yaml")
-            raise InputError(f"{src}: the image is {w}x{h} but the calibration ({why}) is "
-                             f"{cal.width}x{cal.height}")
-        return img
+            raise InputError(f"{src}: the image is {size[0]}x{size[1]} but the calibration "
+                             f"({why}) is {cal.width}x{cal.height}")
+        return decode_png(data, src, depth=depth)
 
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (0-based); InputError naming the file for a missing or bad image."""
-        if not _is_int(i) or not 0 <= i < self.meta.frames:
+        i = operator.index(i)
+        if not 0 <= i < self.meta.frames:
             raise IndexError(f"{self.path}: frame {i} out of range (0..{self.meta.frames - 1})")
         color = self._image("color", i, depth=False)
         depth = self._image("depth", i, depth=True) if self.kind == "rgbd" else None
@@ -435,7 +443,7 @@ class RecordingReader:
             return None
         src = str(self.path / GESTURES)
         try:
-            data = json.loads(self._read_text(GESTURES))
+            data = json.loads(self._read_text(GESTURES, MAX_SMALL_FILE_BYTES))
         except json.JSONDecodeError as exc:
             raise InputError(f"{src}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
         return parse_gestures(data, self.meta.frames, src)

@@ -150,3 +150,18 @@ def test_sources_command_lists_fake_cameras(tmp_path):
                        "fps": None, "description": rows[0]["description"]}
     res = bodydesk("sources", fakes=";", tmp_path=tmp_path)  # fakes on, but no camera
     assert res.returncode == 0 and "no cameras found" in res.stdout
+
+
+def test_record_killed_outright_still_leaves_a_valid_recording(tmp_path):
+    """SIGKILL (no chance to clean up): the frames already written form a valid recording."""
+    out = tmp_path / "rec"
+    p = subprocess.Popen([sys.executable, "-m", "app", "record", "camera:0", str(out)],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=env("0:size=160x120,fps=0", tmp_path))
+    try:
+        wait_for_frames(out, 10, p)
+    finally:
+        p.kill()
+        p.communicate(timeout=30)
+    r = RecordingReader(out)
+    assert len(r) >= 10 and len(list(r)) == len(r) and r.problems == []

@@ -130,8 +130,9 @@ def test_surplus_timestamp_and_ground_truth_lines_are_ignored(tmp_path, rng):
     assert len(r) == 2 and len(r.ground_truth()) == 2
 
 
-def test_writer_killed_mid_recording_leaves_valid_recording(tmp_path):
-    """SIGKILL a process writing frames as fast as it can, at an arbitrary moment."""
+@pytest.mark.parametrize("delay", [0.0, 0.13, 0.31])
+def test_writer_killed_mid_recording_leaves_valid_recording(tmp_path, delay):
+    """SIGKILL a process writing frames as fast as it can, at arbitrary moments."""
     out = tmp_path / "rec"
     code = textwrap.dedent(f"""
         import numpy as np, sys
@@ -152,7 +153,7 @@ def test_writer_killed_mid_recording_leaves_valid_recording(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "go"
-        time.sleep(0.3)
+        time.sleep(delay)
     finally:
         p.kill()
         p.wait()
@@ -445,9 +446,8 @@ def test_symlinks_escaping_the_folder_are_refused(tmp_path, rec):
     (outside / "000000.png").write_bytes((rec / "color" / "000000.png").read_bytes())
     os.rename(rec / "color", tmp_path / "old_color")
     os.symlink(outside, rec / "color")
-    r = RecordingReader(rec)
-    with pytest.raises(InputError, match=r"color/000000.png: leads outside the recording folder"):
-        r.frame(0)
+    with pytest.raises(InputError, match=r"rec/color: leads outside the recording folder"):
+        RecordingReader(rec)
     os.unlink(rec / "color")
     os.rename(tmp_path / "old_color", rec / "color")
     (rec / "color" / "000001.png").unlink()
@@ -466,6 +466,35 @@ def test_symlink_inside_the_folder_is_fine(rec):
     os.symlink("000000.png", rec / "color" / "000001.png")
     r = RecordingReader(rec)
     np.testing.assert_array_equal(r.frame(1).color, r.frame(0).color)
+
+
+def test_huge_meta_is_refused_before_reading(rec):
+    (rec / "meta.json").write_bytes(b" " * (2 << 20))
+    with pytest.raises(InputError, match=r"meta.json: is 2097152 bytes, far too large"):
+        RecordingReader(rec)
+
+
+def test_png_header_size_is_checked_before_decoding(rec):
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    # a 30000x30000 PNG header (would need 2.7 GB decoded) with a tiny body
+    bomb = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 30000, 30000, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\0" * 100)) + chunk(b"IEND", b""))
+    (rec / "color" / "000000.png").write_bytes(bomb)
+    with pytest.raises(InputError, match=r"color/000000.png: the image is 30000x30000 but the "
+                                         r"calibration \(in calib.yaml\) is 64x48"):
+        RecordingReader(rec).frame(0)
+
+
+def test_numpy_integer_frame_index(rec):
+    r = RecordingReader(rec)
+    assert r.frame(np.int64(2)).index == 2
+    with pytest.raises(IndexError):
+        r.frame(4)
 
 
 def test_meta_paths_are_never_followed(tmp_path, rec):

@@ -25,8 +25,11 @@ def configure_pyqtgraph() -> None:
 def _application():
     from PySide6 import QtWidgets
 
+    from .scene import enable_shared_gl_contexts
+
     app = QtWidgets.QApplication.instance()
     if app is None:
+        enable_shared_gl_contexts()
         app = QtWidgets.QApplication(sys.argv[:1])
     app.setApplicationName("bodydesk")
     app.setOrganizationName("bodydesk")

@@ -274,6 +274,15 @@ def _gl_window_class():
     from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 
     class GLViewWindow(GLViewMixin, QtOpenGL.QOpenGLWindow):
+        def __init__(self) -> None:
+            # pyqtgraph caches compiled shader programs per process: every view must share one
+            # context group (Qt's global share context, see enable_shared_gl_contexts)
+            share = QtGui.QOpenGLContext.globalShareContext()
+            if share is not None:
+                super().__init__(share)
+            else:
+                super().__init__()
+
         def devicePixelRatioF(self) -> float:  # noqa: N802 - the mixin's name
             return float(self.devicePixelRatio())
 
@@ -364,6 +373,11 @@ class GLSceneView(SceneView):
 
     def export(self, folder):
         return self._state.export(folder)
+
+
+def enable_shared_gl_contexts() -> None:
+    """Call before the QApplication exists: GL views then share shaders and buffers."""
+    QtCore.QCoreApplication.setAttribute(QtCore.Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
 
 
 def make_scene_view(parent: QtWidgets.QWidget | None = None) -> SceneView:

@@ -1,0 +1,671 @@
+"""Stage 2: foreground (the person) by colour + depth background subtraction.
+
+The paper (section 3.2) learns a background from the first frames, assumed empty: the mean depth
+per pixel and a per-pixel HSI colour Gaussian. A pixel is foreground when it is nearer than the
+background depth AND its colour deviates from the background Gaussian; the intersection is cleaned
+up by morphology. This module does that and adds what a desk user needs:
+
+- **Illumination.** Before the colour test the frame is divided by a robust global per-channel
+  gain (median ratio of frame to background over pixels believed to be background), so a lamp
+  switched on or an automatic white-balance step does not flood the mask. Background pixels then
+  adapt slowly (exponential forgetting of mean and variance), never where the person is.
+- **Hue without wrap-around or noise.** The colour Gaussian lives in the Cartesian form of the HSI
+  cone, ``(S cos 2piH, S sin 2piH, I)``: hue is circular by construction, its weight vanishes with
+  the saturation (where hue is meaningless), and the chroma of dark pixels (``I`` below
+  ``dark_intensity``) is shrunk towards grey because it is mostly sensor noise there.
+- **Depth holes.** Explicit rules, see :func:`depth_decision`.
+- **A person already in view.** ``person_hint`` pixels are never learned. Pixels that have no
+  background estimate yet are completed from the frames in which they are seen as background (the
+  person moved); until then the depth background there is interpolated from the surrounding known
+  background (push-pull fill) and the colour test abstains (RGB-D: depth decides; colour only:
+  such a pixel is foreground iff it is inside the hint).
+
+Everything runs at a reduced processing resolution (``processing_width``) in float32 with OpenCV
+primitives; the masks are upsampled to the input resolution at the end. ``python -m
+tracker.foreground --bench`` prints the median cost per 640x480 frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import cv2
+import numpy as np
+
+from .color import bgr_to_hsi
+from .errors import ConfigError, InputError
+
+__all__ = [
+    "ForegroundOptions",
+    "ForegroundResult",
+    "Foreground",
+    "color_features",
+    "color_deviation",
+    "depth_decision",
+    "estimate_gains",
+    "push_pull_fill",
+]
+
+
+# ---------------------------------------------------------------------------------------- options
+@dataclass(frozen=True)
+class ForegroundOptions:
+    """Every threshold of the foreground stage. Distances in metres, sizes in processing pixels."""
+
+    #: frames that build the initial background model (the paper assumes they hold no person)
+    learn_frames: int = 30
+    #: a pixel needs this share of ``learn_frames`` samples to count as learned at the end of
+    #: learning; otherwise it stays unknown and is completed later
+    learn_min_fraction: float = 0.2
+    #: samples an unknown pixel needs (seen as background) before it counts as learned
+    complete_samples: int = 8
+    #: width the stage works at (the height follows the aspect ratio); >= input width: full size
+    processing_width: int = 160
+
+    # depth model
+    use_depth: bool = True
+    #: depth foreground: nearer than the background by margin_m + margin_rel * background depth
+    depth_margin_m: float = 0.06
+    depth_margin_rel: float = 0.03
+    #: nearer than the background by more than this: foreground on depth alone, colour not asked
+    #: (``math.inf`` gives the paper's plain AND of the two masks)
+    strong_depth_margin_m: float = 0.30
+    #: a pixel with no measurement now counts as depth-foreground only within this radius of
+    #: measured depth-foreground pixels (hair, silhouette edges: Kinect holes hug the person)
+    hole_radius: int = 3
+    #: where no background depth is known and none can be interpolated, a measured pixel is
+    #: depth-foreground when nearer than this (the distance band a seated user occupies)
+    max_person_distance_m: float = 2.5
+    #: share of learning samples with a measurement below which the background counts as a hole
+    depth_valid_fraction: float = 0.3
+
+    # colour model
+    use_color: bool = True
+    #: chroma deviation (Mahalanobis radius over the two chroma axes) in standard deviations
+    color_k_sigma: float = 3.5
+    #: intensity deviation in standard deviations (after the global gain correction)
+    intensity_k_sigma: float = 4.0
+    min_sigma_chroma: float = 0.025
+    min_sigma_intensity: float = 0.035
+    #: below this intensity the chroma is shrunk linearly towards grey (sensor noise dominates)
+    dark_intensity: float = 0.12
+
+    # illumination
+    normalize_illumination: bool = True
+    #: the gain estimate uses every gain_sample_step-th pixel (row-major) of the processing
+    #: image that is believed background; it needs gain_min_samples of them; bounds of the gain
+    gain_sample_step: int = 9
+    gain_min_samples: int = 100
+    max_gain: float = 4.0
+
+    # adaptation
+    adapt_rate: float = 0.02
+    depth_adapt_rate: float = 0.02
+    #: background pixels this close to the foreground (or the hint) neither adapt nor complete
+    adapt_margin: int = 3
+
+    # clean-up (kernel sizes; 0 or 1 disables)
+    open_size: int = 3
+    close_size: int = 5
+    #: connected components smaller than this share of the processing image are dropped (0: off)
+    min_blob_fraction: float = 0.002
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, what: str) -> None:
+            if not cond:
+                raise ConfigError(f"foreground options: {what}; fix the tracker settings")
+
+        need(self.learn_frames >= 1, f"learn_frames must be >= 1 (got {self.learn_frames})")
+        need(0.0 < self.learn_min_fraction <= 1.0, "learn_min_fraction must be in (0, 1]")
+        need(self.complete_samples >= 1, "complete_samples must be >= 1")
+        need(self.processing_width >= 16, "processing_width must be >= 16")
+        need(self.depth_margin_m >= 0 and self.depth_margin_rel >= 0,
+             "depth margins must be >= 0")
+        need(self.strong_depth_margin_m >= self.depth_margin_m,
+             "strong_depth_margin_m must be >= depth_margin_m")
+        need(self.hole_radius >= 0 and self.adapt_margin >= 0, "radii must be >= 0")
+        need(self.max_person_distance_m > 0, "max_person_distance_m must be > 0")
+        need(0.0 <= self.depth_valid_fraction <= 1.0, "depth_valid_fraction must be in [0, 1]")
+        need(self.color_k_sigma > 0 and self.intensity_k_sigma > 0, "k_sigma must be > 0")
+        need(self.min_sigma_chroma > 0 and self.min_sigma_intensity > 0,
+             "minimum sigmas must be > 0")
+        need(0.0 < self.dark_intensity < 1.0, "dark_intensity must be in (0, 1)")
+        need(self.gain_sample_step >= 1 and self.gain_min_samples >= 1, "gain sampling must be >= 1")
+        need(self.max_gain > 1.0, "max_gain must be > 1")
+        need(0.0 <= self.adapt_rate <= 1.0 and 0.0 <= self.depth_adapt_rate <= 1.0,
+             "adaptation rates must be in [0, 1]")
+        need(self.open_size >= 0 and self.close_size >= 0, "morphology sizes must be >= 0")
+        need(0.0 <= self.min_blob_fraction < 1.0, "min_blob_fraction must be in [0, 1)")
+        need(self.use_depth or self.use_color, "use_depth and use_color cannot both be off")
+
+
+@dataclass(frozen=True)
+class ForegroundResult:
+    """One frame's foreground. Masks are HxW bool at the input resolution, read-only."""
+
+    mask: np.ndarray
+    color_mask: np.ndarray
+    depth_mask: np.ndarray | None
+    ready: bool  # the initial learning is complete
+    learned_fraction: float  # share of pixels with a background estimate (colour, else depth)
+    timings_ms: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for a in (self.mask, self.color_mask, self.depth_mask):
+            if a is not None:
+                a.flags.writeable = False
+
+
+# ---------------------------------------------------------------------------- pure functions
+def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
+    """(h, w, 3) BGR (uint8 or float in 0..255) -> float32 ``(S cos 2piH, S sin 2piH, I)``.
+
+    The chroma of pixels darker than ``dark_intensity`` is scaled by ``I / dark_intensity``.
+    """
+    hsi = bgr_to_hsi(bgr)
+    h, s, i = hsi[..., 0], hsi[..., 1], hsi[..., 2]
+    w = s * np.minimum(i * (1.0 / dark_intensity), 1.0)
+    ang = h * np.float32(2.0 * np.pi)
+    out = np.empty(hsi.shape, np.float32)
+    out[..., 0] = w * np.cos(ang)
+    out[..., 1] = w * np.sin(ang)
+    out[..., 2] = i
+    return out
+
+
+def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
+                    options: ForegroundOptions) -> np.ndarray:
+    """Per-pixel colour test: True where ``feat`` is outside the background Gaussian."""
+    d = feat - mean
+    d *= d
+    vc = np.maximum(var[..., :2], np.float32(options.min_sigma_chroma ** 2))
+    chroma2 = d[..., 0] / vc[..., 0] + d[..., 1] / vc[..., 1]
+    vi = np.maximum(var[..., 2], np.float32(options.min_sigma_intensity ** 2))
+    return (chroma2 > np.float32(options.color_k_sigma ** 2)) | (
+        d[..., 2] > vi * np.float32(options.intensity_k_sigma ** 2))
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    if radius <= 0:
+        return mask
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    return cv2.dilate(mask.view(np.uint8), k).view(bool)
+
+
+def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The depth model's vote. ``z`` current depth, ``bg`` background depth (NaN: unknown).
+
+    Rules (``bg`` here already holds the interpolated background where none was learned):
+
+    1. measured now, background known: foreground iff ``z < bg - (margin_m + margin_rel * bg)``;
+    2. measured now, no background at all (nothing to interpolate from): foreground iff
+       ``z < max_person_distance_m``;
+    3. no measurement now: foreground iff within ``hole_radius`` of a pixel that is foreground
+       by rule 1 or 2 (so that the colour test can keep hair and silhouette edges).
+
+    Returns ``(vote, strong)``: ``strong`` marks pixels nearer than the background by at least
+    ``strong_depth_margin_m``, which need no colour confirmation.
+    """
+    valid = np.isfinite(z)
+    known = np.isfinite(bg)
+    with np.errstate(invalid="ignore"):
+        gap = bg - z
+        thr = np.float32(options.depth_margin_m) + np.float32(options.depth_margin_rel) * bg
+        near = (valid & known & (gap > thr))
+        far_band = valid & ~known & (z < np.float32(options.max_person_distance_m))
+        strong = valid & known & (gap > np.float32(options.strong_depth_margin_m))
+    measured_fg = near | far_band
+    strong |= far_band
+    vote = measured_fg | (~valid & _dilate(measured_fg, options.hole_radius))
+    return vote, strong
+
+
+def estimate_gains(x: np.ndarray, bg_bgr: np.ndarray, sample: np.ndarray, min_samples: int,
+                   max_gain: float) -> np.ndarray:
+    """Robust global per-channel gain of frame ``x`` against background ``bg_bgr``.
+
+    ``x``, ``bg_bgr``: (h, w, 3) float32 in 0..255; ``sample``: flat indices of the pixels to use
+    (already restricted to believed background). The gain is the median of ``x / bg`` per
+    channel over samples that are neither dark nor saturated, clipped to
+    ``[1/max_gain, max_gain]``; ones when fewer than ``min_samples`` samples qualify.
+    """
+    xs = x.reshape(-1, 3)[sample].T
+    bs = bg_bgr.reshape(-1, 3)[sample].T
+    ok = (bs[0] > 12) & (bs[1] > 12) & (bs[2] > 12) & (bs[0] < 243) & (bs[1] < 243) & \
+        (bs[2] < 243) & (xs[0] < 254) & (xs[1] < 254) & (xs[2] < 254)
+    n = int(ok.sum())
+    if n < min_samples:
+        return np.ones(3, np.float32)
+    r = xs[:, ok] / bs[:, ok]
+    k = n // 2
+    g = np.partition(r, k, axis=1)[:, k].astype(np.float32)
+    return np.clip(g, np.float32(1.0 / max_gain), np.float32(max_gain))
+
+
+def push_pull_fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Fill the unknown pixels of a 2D float image from the known ones (push-pull pyramid).
+
+    Known pixels keep their value; unknown ones get a smooth interpolation of the nearest known
+    surroundings. Returns NaN everywhere when nothing is known.
+    """
+    v = np.where(known, values, 0.0).astype(np.float32)
+    w = known.astype(np.float32)
+    if not w.any():
+        return np.full(values.shape, np.nan, np.float32)
+    levels: list[tuple[np.ndarray, np.ndarray]] = []
+    while True:
+        levels.append((v, w))
+        h, wd = v.shape
+        if h <= 2 or wd <= 2:
+            break
+        size = ((wd + 1) // 2, (h + 1) // 2)
+        v = cv2.resize(v * 1.0, size, interpolation=cv2.INTER_AREA)
+        w = cv2.resize(w, size, interpolation=cv2.INTER_AREA)
+    # coarsest level: normalise (weights > 0 somewhere since something is known)
+    v, w = levels[-1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cur = np.where(w > 0, v / np.maximum(w, 1e-12), np.nan).astype(np.float32)
+    if np.isnan(cur).any():
+        cur = np.where(np.isnan(cur), np.nanmean(cur), cur).astype(np.float32)
+    for v, w in reversed(levels[:-1]):
+        up = cv2.resize(cur, (v.shape[1], v.shape[0]), interpolation=cv2.INTER_LINEAR)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            own = v / np.maximum(w, 1e-12)
+        a = np.minimum(w, 1.0)
+        cur = (a * np.where(w > 0, own, 0.0) + (1.0 - a) * up).astype(np.float32)
+    return np.where(known, values, cur).astype(np.float32)
+
+
+def clean_mask(mask: np.ndarray, options: ForegroundOptions) -> np.ndarray:
+    """Opening, closing and small-component removal of a bool mask (processing resolution)."""
+    m = mask.view(np.uint8)
+    if options.open_size > 1:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (options.open_size,) * 2)
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+    if options.close_size > 1:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (options.close_size,) * 2)
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    if options.min_blob_fraction > 0 and m.any():
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        if n > 1:
+            keep = stats[:, cv2.CC_STAT_AREA] >= options.min_blob_fraction * m.size
+            keep[0] = False
+            m = keep[lab].view(np.uint8)
+    return m.astype(bool, copy=False)
+
+
+# ------------------------------------------------------------------------------------- stage
+class Foreground:
+    """Colour + depth background subtraction with a slowly adapting, self-completing model."""
+
+    def __init__(self, options: ForegroundOptions, width: int, height: int) -> None:
+        if width < 1 or height < 1:
+            raise ConfigError(f"foreground: image size must be positive (got {width}x{height})")
+        self.options = options
+        self.width = int(width)
+        self.height = int(height)
+        pw = min(options.processing_width, self.width)
+        self.pw = pw
+        self.ph = max(1, int(round(self.height * pw / self.width)))
+        self._gain_idx = np.arange(0, self.pw * self.ph, options.gain_sample_step)
+        self.relearn()
+
+    # ------------------------------------------------------------------ state
+    def relearn(self) -> None:
+        """Forget the background; the next ``learn_frames`` frames build a new one."""
+        shp = (self.ph, self.pw)
+        self._frames = 0
+        # colour: accumulation sums (learning and completion), then an adaptive Gaussian
+        self._c_cnt = np.zeros(shp, np.float32)
+        self._c_s1 = np.zeros(shp + (3,), np.float32)
+        self._c_s2 = np.zeros(shp + (3,), np.float32)
+        self._c_bgr = np.zeros(shp + (3,), np.float32)  # BGR sums, then BGR mean (for gains)
+        self._c_known = np.zeros(shp, bool)  # learned (final, adaptive)
+        self._c_model = np.zeros(shp, bool)  # has a model to test against (incl. provisional)
+        self._c_mean = np.zeros(shp + (3,), np.float32)
+        self._c_var = np.zeros(shp + (3,), np.float32)
+        self._bgr_mean = np.zeros(shp + (3,), np.float32)
+        # depth
+        self._z_obs = np.zeros(shp, np.float32)  # frames seen as background
+        self._z_cnt = np.zeros(shp, np.float32)  # ... with a measurement
+        self._z_sum = np.zeros(shp, np.float32)
+        self._z_known = np.zeros(shp, bool)
+        self._z_hole = np.zeros(shp, bool)  # background seen but (almost) never measured
+        self._z_mean = np.full(shp, np.nan, np.float32)
+        self._z_fill: np.ndarray | None = None  # interpolated background, refreshed on change
+        self._z_fill_dirty = True
+        self._exclude = np.zeros(shp, bool)  # previous frame's no-learn zone
+        self._hinted = np.zeros(shp, bool)  # pixels the hint has covered at least once
+        self._gains = np.ones(3, np.float32)
+
+    @property
+    def ready(self) -> bool:
+        return self._frames >= self.options.learn_frames
+
+    @property
+    def gains(self) -> np.ndarray:
+        """The last global per-channel (B, G, R) illumination gain against the background."""
+        return self._gains.copy()
+
+    # ------------------------------------------------------------------ main
+    def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
+                person_hint: np.ndarray | None = None) -> ForegroundResult:
+        """Segment one frame. ``depth_m``: HxW float32 metres registered to colour, NaN unknown
+        (``None`` for colour-only input). ``person_hint``: HxW bool, where the person is believed
+        to be (never learned into the background; unknown pixels inside it count as foreground
+        when there is no depth)."""
+        o = self.options
+        t0 = time.perf_counter()
+        times: dict[str, float] = {}
+        H, W = self.height, self.width
+        color_bgr = np.asarray(color_bgr)
+        if color_bgr.shape != (H, W, 3) or color_bgr.dtype != np.uint8:
+            raise InputError(f"foreground: expected a {W}x{H} 8-bit BGR colour image, got shape "
+                             f"{color_bgr.shape} {color_bgr.dtype}; check the source's size")
+        use_depth = o.use_depth and depth_m is not None
+        use_color = o.use_color or not use_depth
+        size = (self.pw, self.ph)
+        small_full = (self.pw, self.ph) == (W, H)
+        x = self._downsample(color_bgr).astype(np.float32)
+        z = None
+        if use_depth:
+            d = np.asarray(depth_m, dtype=np.float32)
+            if d.shape != (H, W):
+                raise InputError(f"foreground: expected a {W}x{H} depth map, got shape {d.shape};"
+                                 " the depth must be registered to the colour image")
+            z = d if small_full else cv2.resize(d, size, interpolation=cv2.INTER_NEAREST)
+            z = np.where(z > 0, z, np.nan).astype(np.float32)  # NaN, inf-safe below
+            z[~np.isfinite(z)] = np.nan
+        hint = None
+        if person_hint is not None:
+            ph = np.asarray(person_hint)
+            if ph.shape != (H, W):
+                raise InputError(f"foreground: person_hint must be {W}x{H}, got {ph.shape}")
+            hu = ph.astype(np.uint8)
+            hint = (hu if small_full else cv2.resize(hu, size, interpolation=cv2.INTER_AREA)) > 0
+        times["resize"] = (time.perf_counter() - t0) * 1e3
+
+        # ---------------- colour
+        t1 = time.perf_counter()
+        feat = None
+        color_vote = None
+        if use_color:
+            if o.normalize_illumination and self._c_model.any():
+                idx = self._gain_idx
+                sample = idx[(self._c_model & ~self._exclude).ravel()[idx]]
+                self._gains = estimate_gains(x, self._bgr_mean, sample, o.gain_min_samples,
+                                             o.max_gain)
+                x = x * (1.0 / self._gains)
+                np.minimum(x, 255.0, out=x)
+            feat = color_features(x, o.dark_intensity)
+            color_vote = color_deviation(feat, self._c_mean, self._c_var, o)
+            unknown = ~self._c_model
+            if unknown.any():
+                # no colour model: abstain (depth decides) or, colour-only, trust the hint
+                if use_depth:
+                    color_vote |= unknown
+                elif hint is not None:
+                    color_vote |= unknown & hint
+                else:
+                    color_vote &= self._c_model
+        times["color"] = (time.perf_counter() - t1) * 1e3
+
+        # ---------------- depth
+        t2 = time.perf_counter()
+        depth_vote = strong = None
+        if use_depth:
+            bg = self._depth_background()
+            depth_vote, strong = depth_decision(z, bg, o)
+        times["depth"] = (time.perf_counter() - t2) * 1e3
+
+        # ---------------- combine + clean
+        t3 = time.perf_counter()
+        if depth_vote is not None and color_vote is not None and o.use_color:
+            raw = (depth_vote & color_vote) | strong
+        elif depth_vote is not None:
+            raw = depth_vote
+        else:
+            raw = color_vote
+        mask = clean_mask(raw, o)
+        times["morph"] = (time.perf_counter() - t3) * 1e3
+
+        # ---------------- learning / adaptation
+        t4 = time.perf_counter()
+        if depth_vote is not None:
+            busy = mask | depth_vote
+        else:
+            busy = mask | color_vote
+        if hint is not None:
+            busy = busy | hint
+        busy = _dilate(busy, o.adapt_margin)
+        self._exclude = busy
+        self._update(x, feat, z, hint, busy)
+        self._frames += 1
+        times["learn"] = (time.perf_counter() - t4) * 1e3
+
+        # ---------------- upsample
+        t5 = time.perf_counter()
+        full_mask = self._upsample(mask)
+        full_color = self._upsample(color_vote) if color_vote is not None else full_mask
+        full_depth = self._upsample(depth_vote) if depth_vote is not None else None
+        times["upsample"] = (time.perf_counter() - t5) * 1e3
+        known = self._c_model if use_color else np.isfinite(self._z_mean) | self._z_hole
+        times["total"] = (time.perf_counter() - t0) * 1e3
+        return ForegroundResult(mask=full_mask, color_mask=full_color, depth_mask=full_depth,
+                                ready=self.ready, learned_fraction=float(known.mean()),
+                                timings_ms=times)
+
+    # ------------------------------------------------------------------ internals
+    def _downsample(self, img: np.ndarray) -> np.ndarray:
+        """Area-average to the processing size, halving first (OpenCV's 2x path is fastest)."""
+        w, h = img.shape[1], img.shape[0]
+        while w >= 2 * self.pw and h >= 2 * self.ph and (w // 2, h // 2) != (self.pw, self.ph):
+            w, h = w // 2, h // 2
+            img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        if (w, h) != (self.pw, self.ph):
+            img = cv2.resize(img, (self.pw, self.ph), interpolation=cv2.INTER_AREA)
+        return img
+
+    def _upsample(self, m: np.ndarray) -> np.ndarray:
+        if (self.pw, self.ph) == (self.width, self.height):
+            return m.copy()
+        u = cv2.resize(m.view(np.uint8) * np.uint8(255), (self.width, self.height),
+                       interpolation=cv2.INTER_LINEAR)
+        return u > 127
+
+    def _depth_background(self) -> np.ndarray:
+        """Background depth for the decision: the model where it has a value, elsewhere the
+        push-pull interpolation of the surrounding background (refreshed when the set of known
+        pixels changes); NaN everywhere only when nothing is known."""
+        have = np.isfinite(self._z_mean)
+        if have.all():
+            return self._z_mean
+        if self._z_fill_dirty or self._z_fill is None:
+            self._z_fill = push_pull_fill(self._z_mean, have)
+            self._z_fill_dirty = False
+        return np.where(have, self._z_mean, self._z_fill)
+
+    def _update(self, x: np.ndarray, feat: np.ndarray | None, z: np.ndarray | None,
+                hint: np.ndarray | None, busy: np.ndarray) -> None:
+        """Learning (first ``learn_frames`` frames), completion of unknown pixels, adaptation."""
+        o = self.options
+        learning = self._frames < o.learn_frames
+        last_learning = self._frames + 1 == o.learn_frames
+        need_learn = max(1.0, o.learn_min_fraction * o.learn_frames)
+        if hint is not None:
+            first = hint & ~self._hinted
+            if first.any():
+                # samples taken before a pixel was first hinted may have been the person
+                self._reset_color_sums(first & ~self._c_known)
+                fz = first & ~self._z_known
+                self._z_obs[fz] = 0
+                self._z_cnt[fz] = 0
+                self._z_sum[fz] = 0
+                self._hinted |= first
+        if learning:
+            # the paper's learning frames: every pixel outside the hint is a background sample
+            eligible = ~hint if hint is not None else np.ones(busy.shape, bool)
+            complete = eligible
+        else:
+            eligible = ~busy
+            # a hint is trusted to cover the person: unknown pixels outside it are completed
+            # even where the provisional rules call them foreground (e.g. a cabinet in front of
+            # an interpolated wall); without a hint only where the frame is background
+            complete = ~_dilate(hint, self.options.adapt_margin) if hint is not None else eligible
+        if feat is not None:
+            self._update_color(x, feat, eligible, complete, learning, last_learning, need_learn)
+        if z is not None:
+            self._update_depth(z, eligible, complete, learning, last_learning, need_learn)
+
+    def _update_color(self, x: np.ndarray, feat: np.ndarray, eligible: np.ndarray,
+                      complete: np.ndarray, learning: bool, last_learning: bool,
+                      need_learn: float) -> None:
+        """Pixels without a final model accumulate samples (``complete``); with at least one
+        sample they have a provisional Gaussian from the sums; with enough samples the model
+        becomes final and from then on adapts (``eligible``)."""
+        o = self.options
+        acc = complete & ~self._c_known
+        if acc.any():
+            a3 = acc.astype(np.float32)[..., None]
+            self._c_cnt += a3[..., 0]
+            self._c_s1 += feat * a3
+            self._c_s2 += feat * feat * a3
+            self._c_bgr += x * a3
+        if learning and not last_learning:
+            self._c_model = self._c_cnt >= 1
+            if acc.any():
+                self._set_color_from_sums(self._c_model)
+            return
+        need = need_learn if learning else float(o.complete_samples)
+        pending = ~self._c_known & (self._c_cnt >= 1)
+        if acc.any() or last_learning:
+            self._set_color_from_sums(pending)
+        newly = pending & (self._c_cnt >= need)
+        if newly.any():
+            self._c_known |= newly
+            self._reset_color_sums(newly)
+        self._c_model = self._c_known | (self._c_cnt >= 1)
+        ad = eligible & self._c_known & ~newly
+        if not learning and o.adapt_rate > 0 and ad.any():
+            r = (ad.astype(np.float32) * np.float32(o.adapt_rate))[..., None]
+            d = feat - self._c_mean
+            self._c_mean += r * d
+            self._c_var += r * (d * d - self._c_var)
+            self._bgr_mean += r * (x - self._bgr_mean)
+
+    def _update_depth(self, z: np.ndarray, eligible: np.ndarray, complete: np.ndarray,
+                      learning: bool, last_learning: bool, need_learn: float) -> None:
+        """As :meth:`_update_color` for the depth mean; a pixel seen often enough but measured
+        in fewer than ``depth_valid_fraction`` of those frames is a background hole (its
+        background depth is interpolated from the surroundings)."""
+        o = self.options
+        valid = np.isfinite(z)
+        acc = complete & ~self._z_known
+        if acc.any():
+            self._z_obs += acc
+            m = acc & valid
+            self._z_cnt += m
+            self._z_sum += np.where(m, z, np.float32(0))
+        before = np.isfinite(self._z_mean)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = (self._z_sum / self._z_cnt).astype(np.float32)
+        have = self._z_cnt >= 1
+        if learning and not last_learning:
+            self._z_mean = np.where(have, mean, np.float32(np.nan))
+        else:
+            need = need_learn if learning else float(o.complete_samples)
+            seen = ~self._z_known & (self._z_obs >= need)
+            ratio = self._z_cnt / np.maximum(self._z_obs, 1.0)
+            solid = ratio >= o.depth_valid_fraction
+            newly = seen & solid & have
+            self._z_hole = seen & ~newly
+            provisional = ~self._z_known & have & solid
+            self._z_mean = np.where(self._z_known, self._z_mean,
+                                    np.where(provisional, mean, np.float32(np.nan)))
+            self._z_known |= newly
+            self._z_obs[newly] = 0
+            self._z_cnt[newly] = 0
+            self._z_sum[newly] = 0
+            ad = eligible & self._z_known & valid & ~newly
+            if not learning and o.depth_adapt_rate > 0 and ad.any():
+                step = np.float32(o.depth_adapt_rate) * (np.where(ad, z, self._z_mean)
+                                                         - self._z_mean)
+                self._z_mean += step
+        if not np.array_equal(before, np.isfinite(self._z_mean)):
+            self._z_fill_dirty = True
+
+    def _set_color_from_sums(self, sel: np.ndarray) -> None:
+        n = np.maximum(self._c_cnt, 1.0)[..., None]
+        mean = self._c_s1 / n
+        var = np.maximum(self._c_s2 / n - mean * mean, 0.0)
+        s3 = sel[..., None]
+        self._c_mean = np.where(s3, mean, self._c_mean).astype(np.float32)
+        self._c_var = np.where(s3, var, self._c_var).astype(np.float32)
+        self._bgr_mean = np.where(s3, self._c_bgr / n, self._bgr_mean).astype(np.float32)
+
+    def _reset_color_sums(self, sel: np.ndarray) -> None:
+        self._c_cnt[sel] = 0
+        self._c_s1[sel] = 0
+        self._c_s2[sel] = 0
+        self._c_bgr[sel] = 0
+
+
+# --------------------------------------------------------------------------------- benchmark
+def bench(frames: int = 300, width: int = 640, height: int = 480, depth: bool = True,
+          options: ForegroundOptions | None = None, seed: int = 0) -> dict[str, float]:
+    """Median per-frame milliseconds of :meth:`Foreground.process` on a synthetic moving blob."""
+    rng = np.random.default_rng(seed)
+    o = options or ForegroundOptions()
+    bg = rng.integers(40, 220, (height // 8, width // 8, 3), dtype=np.uint8)
+    bg = cv2.resize(bg, (width, height), interpolation=cv2.INTER_LINEAR)
+    zbg = np.full((height, width), 2.5, np.float32)
+    fg = Foreground(o, width, height)
+    yy, xx = np.mgrid[0:height, 0:width]
+    per: dict[str, list[float]] = {}
+    for i in range(frames):
+        cx = width * (0.3 + 0.4 * (0.5 + 0.5 * math.sin(i / 20.0)))
+        blob = ((xx - cx) ** 2 / (width * 0.12) ** 2 + (yy - height * 0.55) ** 2
+                / (height * 0.3) ** 2) < 1
+        img = bg.copy()
+        noise = rng.integers(-3, 4, img.shape)
+        img = np.clip(img.astype(np.int16) + noise, 0, 255).astype(np.uint8)
+        if i >= o.learn_frames:
+            img[blob] = (60, 90, 170)
+        z = zbg.copy() if depth else None
+        if z is not None and i >= o.learn_frames:
+            z[blob] = 1.2
+        r = fg.process(img, z)
+        if i >= o.learn_frames:
+            for k, v in r.timings_ms.items():
+                per.setdefault(k, []).append(v)
+    return {k: float(np.median(v)) for k, v in per.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tracker.foreground",
+                                description="Foreground stage utilities")
+    p.add_argument("--bench", action="store_true", help="median ms per 640x480 frame")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--mono", action="store_true", help="colour only (no depth)")
+    p.add_argument("--processing-width", type=int, default=ForegroundOptions.processing_width)
+    a = p.parse_args(argv)
+    if not a.bench:
+        p.print_help()
+        return 0
+    res = bench(frames=a.frames, depth=not a.mono,
+                options=ForegroundOptions(processing_width=a.processing_width))
+    kind = "mono" if a.mono else "rgbd"
+    print(f"foreground {kind} 640x480 at processing width {a.processing_width}, "
+          f"median over {a.frames} frames (ms):")
+    for k, v in res.items():
+        print(f"  {k:10s} {v:7.3f}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

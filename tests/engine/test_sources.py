@@ -477,3 +477,20 @@ def test_list_sources_lists_fake_cameras_and_a_pair(tmp_path, monkeypatch):
         infos = list_sources()
     assert [i.spec for i in infos] == ["camera:0", "camera:1", "stereo:0,1"]
     assert "320x240" in infos[0].description and all(i.live for i in infos)
+
+
+# ------------------------------------------------------------------------- OpenCV backend
+
+def test_opencv_backend_names_a_missing_camera(tmp_path, monkeypatch):
+    """This machine has no camera: the real backend must say so, not hang or trace back."""
+    monkeypatch.delenv(ENV_FAKE, raising=False)
+    from tracker.sources.devices import OpenCVDevice, list_devices
+
+    with pytest.raises(DeviceError, match=r"camera 97 .*no such camera .*plug it in"):
+        open_source("camera:97")
+    with pytest.raises(DeviceError, match=r"camera 97 .*no such camera"):
+        open_source("stereo:97,98")
+    (tmp_path / "notacam").write_text("x")
+    with pytest.raises(DeviceError, match=r"notacam: cannot open the camera"):
+        OpenCVDevice(str(tmp_path / "notacam"))
+    assert all(isinstance(name, str) for _, name, _ in list_devices())

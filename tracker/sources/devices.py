@@ -95,12 +95,15 @@ class OpenCVDevice:
 
         self.ident = normalise_id(ident)
         self.name = device_label(self.ident)
-        api = cv2.CAP_V4L2 if sys.platform.startswith("linux") else cv2.CAP_ANY
+        linux = sys.platform.startswith("linux")
+        api = cv2.CAP_V4L2 if linux else cv2.CAP_ANY
         target = self.ident
-        if isinstance(target, str) and not os.path.exists(target):
-            raise DeviceError(f"{self.name}: no such device; run 'bodydesk sources' to list the "
-                              f"cameras")
-        self._cap = cv2.VideoCapture(target, api)
+        node = f"/dev/video{target}" if isinstance(target, int) and linux else target
+        if isinstance(node, str) and not os.path.exists(node):
+            raise DeviceError(f"{self.name}: no such camera ({node} does not exist); plug it "
+                              f"in, or run 'bodydesk sources' to list the cameras")
+        with _quiet_opencv():
+            self._cap = cv2.VideoCapture(target, api)
         if not self._cap.isOpened():
             self._cap.release()
             raise DeviceError(f"{self.name}: cannot open the camera (is it plugged in and not in "
@@ -137,11 +140,27 @@ class OpenCVDevice:
         self._cap.release()
 
 
-def _list_opencv_devices() -> list[tuple[DeviceId, str, tuple[int, int] | None]]:
+@contextlib.contextmanager
+def _quiet_opencv() -> Iterator[None]:
+    """Keep OpenCV's own warnings about cameras that do not open off the user's terminal (our
+    DeviceError says it better); restores the previous log level."""
     import cv2
 
-    with contextlib.suppress(Exception):
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    lg = getattr(cv2.utils, "logging", None)
+    before = None
+    if lg is not None:
+        with contextlib.suppress(Exception):
+            before = lg.getLogLevel()
+            lg.setLogLevel(lg.LOG_LEVEL_ERROR)
+    try:
+        yield
+    finally:
+        if lg is not None and before is not None:
+            with contextlib.suppress(Exception):
+                lg.setLogLevel(before)
+
+
+def _list_opencv_devices() -> list[tuple[DeviceId, str, tuple[int, int] | None]]:
     if sys.platform.startswith("linux"):
         paths = sorted(glob.glob("/dev/video*"),
                        key=lambda p: int(re.sub(r"\D", "", p) or 0))

@@ -25,7 +25,7 @@ def hand_options(**overrides) -> TargetOptions:
     """The hands' defaults: a faster, noisier motion model than the head's."""
     base = TargetOptions(
         n_particles=120,
-        motion=MotionModel(pos_noise=3.0, vel_noise=2.0, scale_noise=0.03, damping=0.75,
+        motion=MotionModel(pos_noise=5.0, vel_noise=3.0, scale_noise=0.03, damping=0.9,
                            min_scale=0.5, max_scale=2.0),
         colour_lambda=20.0, sigma_depth_m=0.12, model_update=0.02, update_min_bc=0.6,
         lost_bc=0.3, lost_frames=8, min_foreground=0.2)
@@ -93,14 +93,18 @@ class HandFinder:
         min_size = max(4, int(self.skin.min_cluster_frac * area))
         if len(xs) < min_size:
             return []
+        import cv2
+
+        _, comp = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
+        reg = comp[ys, xs]
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
         step = 1
         if len(pts) > self.options.max_points:
             step = int(np.ceil(len(pts) / self.options.max_points))
-            pts = pts[::step]
+            pts, reg = pts[::step], reg[::step]
         clusters = reducing_kmeans(pts, self.skin.k_max, rng, min_size=max(2, min_size // step),
                                    merge_factor=self.skin.merge_factor,
-                                   iters=self.skin.kmeans_iters)
+                                   iters=self.skin.kmeans_iters, regions=reg)
         out = []
         for c in clusters[:2] if len(clusters) > 2 else clusters:
             out.append(HandCandidate(self._tip(c, area / step, shoulders), c))

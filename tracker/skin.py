@@ -129,21 +129,29 @@ def _kmeans(pts: np.ndarray, k: int, iters: int, rng: np.random.Generator) -> np
 
 def reducing_kmeans(points: np.ndarray, k_max: int, rng: np.random.Generator,
                     min_size: int = 1, merge_factor: float = 1.0,
-                    iters: int = 8) -> list[Cluster]:
+                    iters: int = 8, regions: np.ndarray | None = None) -> list[Cluster]:
     """K-means on (M, 2) points that lowers K (k_max -> ... -> 1) until the clusters are
-    separate regions: no two centres closer than ``merge_factor * (r1 + r2)`` and no cluster
-    with fewer than ``min_size`` points. Returns the clusters, largest first (empty if there
-    are fewer than ``min_size`` points)."""
+    separate regions and none has fewer than ``min_size`` points.
+
+    Two clusters are one region when their centres are closer than ``merge_factor * (r1 +
+    r2)`` or, if ``regions`` (an (M,) connected-component label per point) is given, when
+    their points mostly lie in the same connected region (an elongated blob such as a bare
+    forearm and its hand is one region however K-means splits it). Returns the clusters,
+    largest first (empty if there are fewer than ``min_size`` points)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    reg = None if regions is None else np.asarray(regions).reshape(-1)
     if len(pts) < max(1, min_size):
         return []
     for k in range(min(k_max, len(pts)), 0, -1):
         lab = _kmeans(pts, k, iters, rng)
         clusters = []
+        owner = []
         for j in range(k):
             p = pts[lab == j]
             if len(p) == 0:
                 continue
+            if reg is not None:
+                owner.append(int(np.bincount(reg[lab == j]).argmax()))
             c = p.mean(axis=0)
             r = float(np.sqrt(np.mean(np.sum((p - c) ** 2, axis=1))))
             clusters.append(Cluster((float(c[0]), float(c[1])), len(p), r, p))
@@ -154,6 +162,8 @@ def reducing_kmeans(points: np.ndarray, k_max: int, rng: np.random.Generator,
                     d = np.hypot(clusters[a].centre[0] - clusters[b].centre[0],
                                  clusters[a].centre[1] - clusters[b].centre[1])
                     if d < merge_factor * (clusters[a].radius + clusters[b].radius):
+                        ok = False
+                    if owner and owner[a] == owner[b]:
                         ok = False
         if ok or k == 1:
             clusters = [c for c in clusters if c.size >= min_size]

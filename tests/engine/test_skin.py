@@ -59,3 +59,13 @@ def test_skin_model_from_face_colours(rng):
 def test_skin_options_validate():
     with pytest.raises(ValueError):
         SkinOptions(intensity_range=(1.2, 2.0))
+
+
+def test_kmeans_keeps_an_elongated_connected_region_whole(rng):
+    t = rng.random(600)
+    line = np.stack([20 + 80 * t, 30 + 60 * t], axis=1) + rng.normal(0, 1.5, (600, 2))
+    other = _blob(rng, (120, 10))
+    pts = np.vstack([line, other])
+    regions = np.r_[np.zeros(600, int), np.ones(300, int)]
+    cl = reducing_kmeans(pts, 3, rng, min_size=50, regions=regions)
+    assert len(cl) == 2 and cl[0].size == 600

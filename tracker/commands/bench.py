@@ -139,37 +139,22 @@ def run_accuracy(args) -> int:
             print(f"\n== {label} / {args.kind} / {config}  ({len(frames)} frames, render "
                   f"{t_render:.1f} s, track {dt:.1f} s = {len(frames) / max(dt, 1e-9):.0f} fps)")
             print(rep.table())
-            d = rep.to_dict()
-            summary.append((label, config, d))
+            summary.append((label, config, rep))
             if args.json:
                 print(json.dumps({"scenario": label, "kind": args.kind, "config": config,
-                                  **d}))
+                                  **rep.to_dict()}))
         del frames
         sys.stdout.flush()
     _print_summary(summary, args.kind)
     return 0
 
 
-def _get(d: dict, *path, default=float("nan")):
-    cur = d
-    for k in path:
-        if not isinstance(cur, dict) or k not in cur:
-            return default
-        cur = cur[k]
-    return cur if cur is not None else default
-
-
 def _print_summary(summary, kind: str) -> None:
-    print(f"\n== summary ({kind}): accuracy % head / left hand / right hand, mean px error, "
-          f"median 3D error cm (head, hands, elbows)")
-    for label, config, d in summary:
-        acc = [100 * _get(d, "joints", j, "accuracy") for j in ("head", "left_hand", "right_hand")]
-        px = [_get(d, "joints", j, "mean_px") for j in ("head", "left_hand", "right_hand")]
-        e3 = [100 * _get(d, "joints", j, "median_3d_m") for j in
-              ("head", "left_hand", "right_hand", "left_elbow", "right_elbow")]
-        print(f"{label:32s} {config:8s} acc {acc[0]:5.1f} {acc[1]:5.1f} {acc[2]:5.1f}  "
-              f"px {px[0]:4.1f} {px[1]:4.1f} {px[2]:4.1f}  "
-              f"3D {e3[0]:4.1f} {e3[1]:4.1f} {e3[2]:4.1f} {e3[3]:4.1f} {e3[4]:4.1f}")
+    from ..evaluation import summary_table
+
+    print(f"\n== summary ({kind}): accuracy %, mean pixel error, median 3D error (cm), worst "
+          f"acquisition (frames), phantom heads")
+    print(summary_table({f"{label} [{config}]": rep for label, config, rep in summary}))
 
 
 # ------------------------------------------------------------------------------ speed

@@ -1,0 +1,92 @@
+"""The pipeline on bad input and on real photos: never crashes, resumes on good input."""
+
+import cv2
+import numpy as np
+import pytest
+
+from tracker.calib import Calibration
+from tracker.pipeline import Tracker, TrackerOptions
+from tracker.types import JOINTS, Frame, Status
+
+
+@pytest.fixture(scope="module")
+def portrait(shared_data):
+    img = cv2.imread(str(shared_data / "face_video_and_photos_face_recognition" / "obama.jpg"))
+    img = cv2.resize(img, (360, 450), interpolation=cv2.INTER_AREA)
+    canvas = np.full((480, 640, 3), 90, np.uint8)
+    canvas[15:465, 140:500] = img
+    return canvas
+
+
+def _shifted(img, dx):
+    M = np.float32([[1, 0, dx], [0, 1, 0]])
+    return cv2.warpAffine(img, M, (img.shape[1], img.shape[0]), borderValue=(90, 90, 90))
+
+
+def test_bad_frames_never_crash_and_tracking_resumes(portrait):
+    cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    depth = np.full((480, 640), 1500, np.uint16)
+    i = 0
+
+    def feed(color, d=None, expect_empty=False):
+        nonlocal i
+        r = tr.process(Frame(i, i / 30.0, color, d))
+        i += 1
+        assert r.status in tuple(Status)
+        if expect_empty:
+            assert all(r.joints[j] is None for j in JOINTS) and r.message
+        return r
+
+    for k in range(12):  # the person is there from the first frame
+        r = feed(_shifted(portrait, k % 3), depth)
+    assert r.status in (Status.INITIALISING, Status.TRACKING)
+    assert r.joints["head"] is not None
+    u, v = r.joints["head"].uv
+    assert 250 < u < 400 and 80 < v < 300
+    feed(np.zeros((480, 640, 3), np.uint8), depth, expect_empty=True)  # black
+    feed(np.full((480, 640, 3), 255, np.uint8), depth, expect_empty=True)  # saturated
+    feed(np.zeros((240, 320, 3), np.uint8), expect_empty=True)  # wrong size
+    feed(portrait[..., 0].copy(), depth, expect_empty=True)  # grey, not BGR
+    feed(portrait.astype(np.float32), depth, expect_empty=True)  # wrong dtype
+    feed(portrait, None)  # missing depth
+    feed(portrait, np.zeros((480, 640), np.uint16))  # all-NaN depth
+    feed(portrait, np.zeros((10, 10), np.uint16))  # wrong-sized depth
+    for k in range(5):
+        r = feed(_shifted(portrait, k % 3), depth)
+    assert r.joints["head"] is not None
+    u, v = r.joints["head"].uv
+    assert 250 < u < 400 and 80 < v < 300
+    assert r.joints["head"].xyz is not None and 1.4 < r.joints["head"].xyz[2] < 1.7
+
+
+def test_empty_scene_reports_no_person():
+    rng = np.random.default_rng(0)
+    cal = Calibration.from_fov("mono", 640, 480, 60.0)
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    room = cv2.resize(rng.integers(0, 256, (30, 40, 3)).astype(np.uint8), (640, 480))
+    for k in range(45):
+        r = tr.process(Frame(k, k / 30, room))
+        assert r.status == Status.NO_PERSON
+        assert r.joints["head"] is None
+    assert r.frame_json()["status"] == "no_person"
+
+
+def test_reset_relearn_and_update_options(portrait):
+    cal = Calibration.from_fov("mono", 640, 480, 60.0)
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    for k in range(8):
+        r = tr.process(Frame(k, k / 30, portrait))
+    assert r.joints["head"] is not None
+    tr.reset()
+    assert tr.status == Status.NO_PERSON and not tr.head.active
+    tr.relearn_background()
+    tr.update_options(TrackerOptions.paper())
+    assert tr.options.name == "paper"
+    for k in range(8):
+        r = tr.process(Frame(k, k / 30, portrait))
+    assert r.joints["head"] is not None
+    # the display fields the GUI draws
+    head = [t for t in r.targets if t.name == "head"][0]
+    assert head.particles.shape[1] == 2 and head.weights.shape == (head.particles.shape[0],)
+    assert abs(head.weights.sum() - 1) < 1e-6 and not head.particles.flags.writeable

@@ -283,19 +283,24 @@ class Worker(QtCore.QObject):
         self._capture_cmds.put(("stop",))
         self._engine_cmds.put(("stop",))
 
-    def join(self, timeout: float = 5.0) -> bool:
-        """Wait for both threads; True when they are done. A source stuck in ``read`` is closed."""
+    def join(self, timeout: float = 5.0, stuck_grace: float = 0.5) -> bool:
+        """Wait for both threads; True when they are done.
+
+        A source still inside ``read`` after ``stuck_grace`` seconds (a stalled camera) is closed
+        from here so that its thread can return.
+        """
         deadline = time.monotonic() + timeout
+        grace_end = time.monotonic() + min(stuck_grace, timeout)
         for t in self._threads:
-            t.join(max(0.0, deadline - time.monotonic()))
+            t.join(max(0.0, grace_end - time.monotonic()))
         if self.running and self._reading and self._source is not None:
             log.warning("source %s did not return from read(); closing it", self.spec)
             try:
                 self._source.close()
             except Exception:  # noqa: BLE001 - the source is broken already
                 log.exception("closing a stuck source")
-            for t in self._threads:
-                t.join(1.0)
+        for t in self._threads:
+            t.join(max(0.0, deadline - time.monotonic()))
         return not self.running
 
     def stop(self, timeout: float = 5.0) -> bool:

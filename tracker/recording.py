@@ -30,6 +30,7 @@ in ``timestamps.csv``) and the time spent waiting is counted in ``blocked_second
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import io
 import json
 import logging
@@ -503,6 +504,16 @@ def prepare_output(path: Path, overwrite: bool) -> None:
         raise InputError(f"{path}: cannot create the folder ({exc.strerror or exc})") from None
 
 
+@dataclass(frozen=True)
+class EncodedFrame:
+    """A frame ready for :meth:`RecordingWriter.write_encoded`: its time, its PNGs (image folder,
+    bytes) and its ground truth."""
+
+    t: float
+    pngs: tuple[tuple[str, bytes], ...]
+    ground_truth: GroundTruthFrame | None = None
+
+
 class RecordingWriter:
     """Write a recording frame by frame; the folder is a valid recording after every write.
 
@@ -558,7 +569,8 @@ class RecordingWriter:
         meta = RecordingMeta(self.kind, self.fps, self.frames_written, self._extra)
         _atomic_write(self.path / META, (json.dumps(meta.to_json(), indent=1) + "\n").encode())
 
-    def _check(self, frame: Frame) -> None:
+    def check(self, frame: Frame, ground_truth: GroundTruthFrame | None = None) -> None:
+        """Raise ValueError if ``frame`` (and its ground truth) cannot go into this recording."""
         if frame.kind != self.kind:
             raise ValueError(f"{self.path}: a {self.kind} recording cannot take a {frame.kind} frame")
         cal = self.calibration
@@ -577,35 +589,48 @@ class RecordingWriter:
                                  f"is {cal.width}x{cal.height}")
         if not math.isfinite(frame.t):
             raise ValueError(f"frame time must be finite, got {frame.t}")
-        if frame.t < self._last_t:
-            raise ValueError(f"frame times must not go backwards ({frame.t} after {self._last_t})")
+        if ground_truth is not None:
+            d = ground_truth.to_json()
+            d["frame"] = 0
+            parse_ground_truth_line(json.loads(json.dumps(d)), 0)
+
+    def encode(self, frame: Frame, ground_truth: GroundTruthFrame | None = None) -> "EncodedFrame":
+        """Check and PNG-encode ``frame`` (thread-safe: no state is touched; OpenCV's encoder
+        releases the GIL, so several threads can encode at once)."""
+        self.check(frame, ground_truth)
+        pngs = tuple((folder, _encode_png(img, self._png_level))
+                     for folder, img in (("color", frame.color), ("depth", frame.depth),
+                                         ("right", frame.right)) if img is not None)
+        return EncodedFrame(t=float(frame.t), pngs=pngs, ground_truth=ground_truth)
 
     def write(self, frame: Frame, ground_truth: GroundTruthFrame | None = None) -> None:
         """Append ``frame`` (renumbered to the next index) and optionally its ground truth.
 
         Either every frame has ground truth or none does.
         """
+        self.write_encoded(self.encode(frame, ground_truth))
+
+    def write_encoded(self, enc: "EncodedFrame") -> None:
+        """Append a frame :meth:`encode` prepared (frames are numbered in the order written)."""
         if self._closed:
             raise ValueError(f"{self.path}: the writer is closed")
-        self._check(frame)
+        if enc.t < self._last_t:
+            raise ValueError(f"frame times must not go backwards ({enc.t} after {self._last_t})")
         i = self.frames_written
-        has_gt = ground_truth is not None
+        has_gt = enc.ground_truth is not None
         if self._gt_mode is None:
             self._gt_mode = has_gt
         elif self._gt_mode != has_gt:
             raise ValueError("either every frame has ground truth or none does")
         gt_line = None
-        if ground_truth is not None:
-            d = ground_truth.to_json()
+        if enc.ground_truth is not None:
+            d = enc.ground_truth.to_json()
             d["frame"] = i
-            parse_ground_truth_line(json.loads(json.dumps(d)), i)  # validate before writing
             gt_line = json.dumps(d, separators=(",", ":")) + "\n"
         try:
-            for folder, img in (("color", frame.color), ("depth", frame.depth),
-                                ("right", frame.right)):
-                if img is not None:
-                    _atomic_write(self.path / folder / frame_name(i), _encode_png(img, self._png_level))
-            self._ts.write(f"{i},{frame.t:.6f}\n")
+            for folder, png in enc.pngs:
+                _atomic_write(self.path / folder / frame_name(i), png)
+            self._ts.write(f"{i},{enc.t:.6f}\n")
             self._ts.flush()
             if gt_line is not None:
                 if self._gt is None:
@@ -613,7 +638,7 @@ class RecordingWriter:
                 self._gt.write(gt_line)
                 self._gt.flush()
             self.frames_written = i + 1
-            self._last_t = frame.t
+            self._last_t = enc.t
             self._write_meta()
         except OSError as exc:
             raise InputError(f"{self.path}: cannot write frame {i} ({exc.strerror or exc})") from None
@@ -654,20 +679,29 @@ class _Stop:
 
 
 class ThreadedRecordingWriter:
-    """A :class:`RecordingWriter` in its own thread, fed by a bounded queue.
+    """A :class:`RecordingWriter` behind a bounded queue: PNG encoding on ``encoders`` threads
+    (in parallel; OpenCV releases the GIL), writing in frame order on one writer thread.
 
-    :meth:`submit` never drops a frame: while the queue holds ``max_queue`` frames (the disk
-    cannot keep up) it blocks until the writer thread makes room, and ``blocked_seconds`` /
-    ``blocked_submits`` count those waits. An error in the writer thread (e.g. the disk is full)
-    stops the writing and is re-raised by the next :meth:`submit` and by :meth:`close`; the frames
-    written before it stay a valid recording.
+    :meth:`submit` checks the frame at once (a ValueError for a wrong frame) and never drops it:
+    while ``max_queue`` frames are waiting (the disk or the encoders cannot keep up) it blocks
+    until there is room, and ``blocked_seconds`` / ``blocked_submits`` count those waits. An
+    error while encoding or writing (e.g. the disk is full) stops the writing and is re-raised by
+    the next :meth:`submit` and by :meth:`close`; the frames written before it stay a valid
+    recording.
     """
 
-    def __init__(self, writer: RecordingWriter, max_queue: int = 64) -> None:
+    def __init__(self, writer: RecordingWriter, max_queue: int = 64,
+                 encoders: int | None = None) -> None:
         if max_queue < 1:
             raise ValueError("max_queue must be >= 1")
+        if encoders is None:
+            encoders = max(1, min(2, os.cpu_count() or 1))
+        if encoders < 1:
+            raise ValueError("encoders must be >= 1")
         self.writer = writer
         self._q: queue.Queue = queue.Queue(maxsize=max_queue)
+        self._pool = cf.ThreadPoolExecutor(max_workers=encoders,
+                                           thread_name_prefix="bodydesk-png-encoder")
         self._error: BaseException | None = None
         self.submitted = 0
         self.blocked_seconds = 0.0
@@ -677,13 +711,22 @@ class ThreadedRecordingWriter:
                                         daemon=True)
         self._thread.start()
 
+    @classmethod
+    def create(cls, path: str | os.PathLike, kind: str, calibration: Calibration, fps: float,
+               *, overwrite: bool = False, extra_meta: Mapping | None = None,
+               max_queue: int = 64, encoders: int | None = None) -> "ThreadedRecordingWriter":
+        """Open a :class:`RecordingWriter` and put it behind a queue in one call."""
+        return cls(RecordingWriter(path, kind, calibration, fps, overwrite=overwrite,
+                                   extra_meta=extra_meta), max_queue=max_queue, encoders=encoders)
+
     @property
     def frames_written(self) -> int:
         return self.writer.frames_written
 
     @property
     def pending(self) -> int:
-        return self._q.qsize()
+        """Frames submitted but not yet on disk (at most ``max_queue`` + 1)."""
+        return self.submitted - self.writer.frames_written
 
     def _run(self) -> None:
         while True:
@@ -692,8 +735,7 @@ class ThreadedRecordingWriter:
                 if isinstance(item, _Stop):
                     return
                 if self._error is None:
-                    frame, gt = item
-                    self.writer.write(frame, gt)
+                    self.writer.write_encoded(item.result())
             except BaseException as exc:  # noqa: BLE001 - handed to the submitting thread
                 self._error = exc
             finally:
@@ -711,18 +753,21 @@ class ThreadedRecordingWriter:
         if self._closed:
             raise ValueError("the threaded writer is closed")
         self._raise_error()
-        item = (frame, ground_truth)
+        self.writer.check(frame, ground_truth)
+        fut = self._pool.submit(self.writer.encode, frame, ground_truth)
         try:
-            self._q.put_nowait(item)
+            self._q.put_nowait(fut)
         except queue.Full:
             t0 = time.monotonic()
             self.blocked_submits += 1
             while True:
                 try:
-                    self._q.put(item, timeout=0.1)
+                    self._q.put(fut, timeout=0.1)
                     break
                 except queue.Full:
-                    self._raise_error()
+                    if self._error is not None:
+                        fut.cancel()
+                        self._raise_error()
             self.blocked_seconds += time.monotonic() - t0
         self.submitted += 1
 
@@ -742,6 +787,7 @@ class ThreadedRecordingWriter:
         self._closed = True
         self._q.put(_Stop())
         self._thread.join()
+        self._pool.shutdown(wait=True)
         self.writer.close()
         self._raise_error()
 

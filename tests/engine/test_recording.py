@@ -165,32 +165,46 @@ def test_writer_killed_mid_recording_leaves_valid_recording(tmp_path, delay):
 
 def test_threaded_writer_never_drops_and_blocks_when_full(tmp_path, rng):
     w = RecordingWriter(tmp_path / "rec", "mono", calib("mono"), 30.0)
-    slow_write = w.write
+    slow_write = w.write_encoded
 
-    def write(frame, gt=None):
+    def write(enc):
         time.sleep(0.01)
-        slow_write(frame, gt)
+        slow_write(enc)
 
-    w.write = write  # a slow disk
-    tw = ThreadedRecordingWriter(w, max_queue=2)
-    for i in range(12):
-        tw.submit(make_frame("mono", i, rng))
+    w.write_encoded = write  # a slow disk
+    tw = ThreadedRecordingWriter(w, max_queue=2, encoders=3)
+    frames = [make_frame("mono", i, rng) for i in range(12)]
+    for f in frames:
+        tw.submit(f)
+        assert tw.pending <= 2 + 1
     tw.close()
     assert tw.submitted == 12 and tw.frames_written == 12
     assert tw.blocked_submits > 0 and tw.blocked_seconds > 0
-    assert len(list(RecordingReader(tmp_path / "rec"))) == 12
+    got = list(RecordingReader(tmp_path / "rec"))
+    assert len(got) == 12  # in order despite parallel encoding:
+    for a, b in zip(got, frames):
+        np.testing.assert_array_equal(a.color, b.color)
+
+
+def test_threaded_writer_checks_frames_at_submit(tmp_path, rng):
+    with ThreadedRecordingWriter.create(tmp_path / "rec", "rgbd", calib("rgbd"), 30.0) as tw:
+        with pytest.raises(ValueError, match="cannot take a mono frame"):
+            tw.submit(make_frame("mono", 0, rng))
+        tw.submit(make_frame("rgbd", 0, rng), make_gt(0))
+    r = RecordingReader(tmp_path / "rec")
+    assert len(r) == 1 and r.ground_truth() == [make_gt(0)]
 
 
 def test_threaded_writer_reports_a_failing_disk(tmp_path, rng):
     w = RecordingWriter(tmp_path / "rec", "mono", calib("mono"), 30.0)
-    real = w.write
+    real = w.write_encoded
 
-    def write(frame, gt=None):
+    def write(enc):
         if w.frames_written == 3:
             raise InputError(f"{w.path}: cannot write frame 3 (No space left on device)")
-        real(frame, gt)
+        real(enc)
 
-    w.write = write
+    w.write_encoded = write
     tw = ThreadedRecordingWriter(w, max_queue=4)
     with pytest.raises(InputError, match="No space left"):
         for i in range(50):

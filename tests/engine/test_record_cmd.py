@@ -165,3 +165,27 @@ def test_record_killed_outright_still_leaves_a_valid_recording(tmp_path):
         p.communicate(timeout=30)
     r = RecordingReader(out)
     assert len(r) >= 10 and len(list(r)) == len(r) and r.problems == []
+
+
+def test_record_copies_ground_truth_and_gestures(tmp_path):
+    from tracker.calib import Calibration
+    from tracker.recording import RecordingWriter
+    from tracker.types import Frame, GestureLabel, GroundTruthFrame, GroundTruthJoint
+
+    src = tmp_path / "src"
+    rng = np.random.default_rng(3)
+    with RecordingWriter(src, "mono", Calibration.from_fov("mono", 32, 24), 30.0) as w:
+        for i in range(8):
+            gt = GroundTruthFrame(i, True, {"head": GroundTruthJoint((0, 0, 2), (i, 5), True,
+                                                                     (i, 0, 4, 4))})
+            w.write(Frame(i, i / 30, rng.integers(0, 255, (24, 32, 3), dtype=np.uint8)), gt)
+        w.write_gestures([GestureLabel("push", "left", 1, 3), GestureLabel("clap", "both", 5, 7)])
+    out = tmp_path / "out"
+    assert main(["record", str(src), str(out), "--frames", "6", "--png-compression", "0"]) == 0
+    r = RecordingReader(out)
+    assert len(r) == 6
+    assert [g.joints["head"].uv[0] for g in r.ground_truth()] == [0, 1, 2, 3, 4, 5]
+    assert r.gestures() == [GestureLabel("push", "left", 1, 3)]  # clap ran past frame 5
+    out2 = tmp_path / "out2"
+    assert main(["record", str(src), str(out2), "--no-labels"]) == 0
+    assert RecordingReader(out2).ground_truth() is None and RecordingReader(out2).gestures() is None

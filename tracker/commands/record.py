@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import BodydeskError, DeviceError, InputError
@@ -37,12 +38,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-queue", type=int, default=64, metavar="N",
                    help="frames the writer thread may fall behind before capture waits "
                         "(default 64)")
+    p.add_argument("--png-compression", type=int, default=1, choices=range(10), metavar="0-9",
+                   help="PNG compression level: 0 writes fastest but the largest files, 9 the "
+                        "smallest and slowest (default 1)")
+    p.add_argument("--no-labels", action="store_true",
+                   help="do not copy the source's ground truth and gesture labels (synthetic "
+                        "scenes and labelled recordings have them)")
 
 
 def _check_out(out: Path, overwrite: bool) -> None:
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
         raise InputError(f"{out}: exists and is not empty; choose another folder or pass "
                          f"--overwrite")
+
+
+def _copy_gestures(source, tw, written: dict[int, int], skip: bool) -> int:
+    """Write the source's gesture labels whose frames were all recorded, renumbered."""
+    fn = None if skip else getattr(source, "gestures", None)
+    if not callable(fn) or not written:
+        return 0
+    try:
+        labels = fn() or []
+    except BodydeskError:
+        return 0
+    out = []
+    for g in labels:
+        if all(k in written for k in range(g.start, g.end + 1)):
+            out.append(replace(g, start=written[g.start], end=written[g.end]))
+    if out:
+        tw.write_gestures(out)
+    return len(out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     source = writer = tw = None
     failure: BodydeskError | None = None
     n = 0
+    written: dict[int, int] = {}  # source frame index -> recorded frame index
+    labels = 0
     t_first = t_last = None
     try:
         source = open_source(args.source, realtime=args.realtime)
@@ -82,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
         if cal.assumed and source.info.kind != "mono":
             extra["calibration_assumed"] = True
         writer = RecordingWriter(out, source.info.kind, cal, source.info.fps or 30.0,
-                                 overwrite=args.overwrite, extra_meta=extra)
+                                 overwrite=args.overwrite, extra_meta=extra,
+                                 png_compression=args.png_compression)
+        gt_of = None if args.no_labels else getattr(source, "ground_truth", None)
         tw = ThreadedRecordingWriter(writer, max_queue=args.max_queue)
         print(f"recording {source.info.description} to {out} (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
@@ -99,7 +128,11 @@ def run(args: argparse.Namespace) -> int:
                 break
             if frame is None:
                 break
-            tw.submit(frame)
+            gt = gt_of(frame.index) if callable(gt_of) else None
+            if gt is not None:
+                gt = replace(gt, frame=n)
+            tw.submit(frame, gt)
+            written[frame.index] = n
             n += 1
             t_first = frame.t if t_first is None else t_first
             t_last = frame.t
@@ -112,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
             if tw is not None:
                 if source is not None and source.info.live and n > 1 and t_last > t_first:
                     writer.fps = round((n - 1) / (t_last - t_first), 3)  # measured rate
+                labels = _copy_gestures(source, tw, written, args.no_labels)
                 tw.close()
         finally:
             for s, h in old.items():
@@ -124,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
     span = f", {t_last - t_first:.1f} s" if n > 1 else ""
     stopped = f"; stopped by {why[0]}" if why else ""
     print(f"saved {saved} frame{'s' if saved != 1 else ''} to {out}{span}{stopped}", flush=True)
+    if labels:
+        print(f"copied {labels} gesture label{'s' if labels != 1 else ''}", flush=True)
     if tw.blocked_submits:
         print(f"bodydesk: the disk could not keep up: capture waited {tw.blocked_seconds:.1f} s "
               f"for the writer ({tw.blocked_submits} times)", file=sys.stderr)

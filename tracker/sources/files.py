@@ -12,6 +12,7 @@ import logging
 import math
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from ..calib import Calibration
 from ..errors import InputError
 from ..recording import RecordingReader
-from ..types import Frame
+from ..types import Frame, GestureLabel, GroundTruthFrame
 from .base import Source, SourceInfo
 
 log = logging.getLogger(__name__)
@@ -74,12 +75,28 @@ class RecordingSource(Source):
         self._pass = 0
         self._yield_in_pass = 0
         self._pacer = Pacer()
+        self._gt: list[GroundTruthFrame] | None | bool = False  # False: not loaded yet
         n = len(r)
         self._period = (float(r.timestamps[-1] - r.timestamps[0]) + 1.0 / r.fps) if n else 0.0
 
     @property
     def problems(self) -> list[str]:
         return self.reader.problems
+
+    def ground_truth(self, i: int) -> GroundTruthFrame | None:
+        """Frame ``i``'s ground truth (``None`` when the recording has none); looped frames map
+        back to the recording's own frame."""
+        if self._gt is False:
+            self._gt = self.reader.ground_truth()
+        if self._gt is None:
+            return None
+        n = len(self.reader)
+        k = i % n if n else i
+        return replace(self._gt[k], frame=i)  # type: ignore[index]
+
+    def gestures(self) -> list[GestureLabel] | None:
+        """The recording's gesture labels, or ``None``."""
+        return self.reader.gestures()
 
     @property
     def seekable(self) -> bool:

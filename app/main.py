@@ -80,7 +80,9 @@ def run(args) -> int:
         raise InputError("--quit-after must be a positive number of seconds")
     if screenshot is not None and quit_after is None:
         quit_after = 5.0
-    setup_logging()
+    log_file = setup_logging()
+    log.info("bodydesk window starting (source %s); details of any problem go to %s",
+             getattr(args, "source", None) or "auto", log_file)
     configure_pyqtgraph()
     app = _application()
     from .window import MainWindow

@@ -103,6 +103,7 @@ class SettingsPanel(QtWidgets.QWidget):
         outer.addWidget(self.error)
         scroll = QtWidgets.QScrollArea()
         scroll.setWidgetResizable(True)
+        scroll.setHorizontalScrollBarPolicy(QtCore.Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         outer.addWidget(scroll, 1)
         inner = QtWidgets.QWidget()
         self._form_layout = QtWidgets.QVBoxLayout(inner)
@@ -128,12 +129,20 @@ class SettingsPanel(QtWidgets.QWidget):
     # ------------------------------------------------------------------ building
     def _build(self, options: Any) -> None:
         main = QtWidgets.QGroupBox("main")
-        main_form = QtWidgets.QFormLayout(main)
+        main_form = self._new_form(main)
         self._form_layout.addWidget(main)
         self._add_fields(options, (), main_form, main_form)
         if main_form.rowCount() == 0:
             main.hide()
         self._form_layout.addStretch(1)
+
+    @staticmethod
+    def _new_form(box: QtWidgets.QWidget) -> QtWidgets.QFormLayout:
+        form = QtWidgets.QFormLayout(box)
+        form.setRowWrapPolicy(QtWidgets.QFormLayout.RowWrapPolicy.WrapLongRows)
+        form.setFieldGrowthPolicy(QtWidgets.QFormLayout.FieldGrowthPolicy.FieldsStayAtSizeHint)
+        form.setLabelAlignment(QtCore.Qt.AlignmentFlag.AlignLeft)
+        return form
 
     def _add_fields(self, obj: Any, prefix: tuple[str, ...], form: QtWidgets.QFormLayout,
                     main_form: QtWidgets.QFormLayout) -> None:
@@ -142,7 +151,7 @@ class SettingsPanel(QtWidgets.QWidget):
             path = prefix + (f.name,)
             if dataclasses.is_dataclass(value):
                 box = QtWidgets.QGroupBox(_label(f.name))
-                sub = QtWidgets.QFormLayout(box)
+                sub = self._new_form(box)
                 self._add_fields(value, path, sub, main_form)
                 if sub.rowCount():
                     self._form_layout.addWidget(box)

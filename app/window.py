@@ -34,10 +34,10 @@ EVENT_LOG_LINES = 2000
 
 def synthetic_scenarios() -> tuple[str, ...]:
     try:
-        from tracker.synth import SCENARIOS  # type: ignore[attr-defined]
+        from tracker.sources.spec import synthetic_scenarios as names
     except ImportError:
         return ()
-    return tuple(SCENARIOS)
+    return names()
 
 
 def list_cameras() -> list:
@@ -517,18 +517,19 @@ class MainWindow(QtWidgets.QMainWindow):
             self._viewer = open_in_open3d_viewer([p for p in paths if p.suffix == ".ply"])
 
     def open_calibration_wizard(self) -> None:
+        """The stereo rig calibration wizard, in its own window, on the current source."""
         try:
-            from app.calibration import CalibrationWizard  # type: ignore[attr-defined]
+            from app.calibration import open_wizard  # type: ignore[attr-defined]
         except ImportError as exc:
             QtWidgets.QMessageBox.information(self, "Calibration",
                                               f"The calibration wizard is not available ({exc}).")
             return
+        spec = self.worker.spec if self.worker is not None else None
         try:
-            self._wizard = CalibrationWizard(parent=self)
-        except TypeError:
-            self._wizard = CalibrationWizard()
-        self._wizard.setWindowFlag(QtCore.Qt.WindowType.Window, True)
-        self._wizard.show()
+            self._wizard = open_wizard(parent=self, source_spec=spec)
+        except Exception as exc:  # noqa: BLE001 - an optional part must not stop the window
+            log.exception("calibration wizard")
+            self.log_event(f"the calibration wizard failed to open: {exc}")
 
     def log_event(self, text: str) -> None:
         stamp = time.strftime("%H:%M:%S")
@@ -600,7 +601,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.resize(1560, 960)
 
     def _default_layout(self) -> None:
-        self.resizeDocks([self.settings_dock], [270], QtCore.Qt.Orientation.Horizontal)
+        self.resizeDocks([self.settings_dock], [300], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.plots_dock], [230], QtCore.Qt.Orientation.Vertical)
         self.resizeDocks([self.plots_dock, self.log_dock], [820, 380],
                          QtCore.Qt.Orientation.Horizontal)

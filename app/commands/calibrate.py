@@ -147,13 +147,14 @@ def format_report(sol, out: TextIO, outlier_factor: float) -> None:
         print(f"dropped outlier views: {', '.join(sol.dropped)}", file=out)
 
 
-def run_offline(args, out: TextIO = sys.stdout) -> int:
+def run_offline(args, out: TextIO | None = None) -> int:
     from dataclasses import replace
 
     from tracker.calibration import AcceptOptions, SolveOptions, check_solution, solve
     from tracker.calibration import solve_dropping_outliers
     from tracker.calibration.ros import write_camera_info
 
+    out = out or sys.stdout
     if not args.left or not args.right:
         raise InputError("give both --left GLOB and --right GLOB (or neither, for the wizard)")
     board = _board(args)

@@ -39,6 +39,7 @@ import operator
 import os
 import queue
 import shutil
+import stat
 import struct
 import threading
 import time
@@ -346,8 +347,13 @@ class RecordingReader:
     def _read_bytes(self, rel: str, limit: int | None = None) -> bytes:
         p = self._inside(rel)
         try:
-            if limit is not None and p.stat().st_size > limit:
-                raise InputError(f"{p}: is {p.stat().st_size} bytes, far too large for this file "
+            st = p.stat()
+            if stat.S_ISDIR(st.st_mode):
+                raise IsADirectoryError
+            if not stat.S_ISREG(st.st_mode):  # a FIFO or device would block or never end
+                raise InputError(f"{p}: is not a regular file; refusing to read it")
+            if limit is not None and st.st_size > limit:
+                raise InputError(f"{p}: is {st.st_size} bytes, far too large for this file "
                                  f"(at most {limit}); is it really a recording's {p.name}?")
             return p.read_bytes()
         except FileNotFoundError:

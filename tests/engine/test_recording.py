@@ -475,6 +475,13 @@ def test_symlinks_escaping_the_folder_are_refused(tmp_path, rec):
         RecordingReader(rec)
 
 
+def test_fifo_posing_as_a_frame_is_refused_not_blocking(rec):
+    (rec / "color" / "000001.png").unlink()
+    os.mkfifo(rec / "color" / "000001.png")
+    with pytest.raises(InputError, match=r"color/000001.png: is not a regular file"):
+        RecordingReader(rec).frame(1)
+
+
 def test_symlink_inside_the_folder_is_fine(rec):
     (rec / "color" / "000001.png").unlink()
     os.symlink("000000.png", rec / "color" / "000001.png")

@@ -26,7 +26,7 @@ class DetectOptions:
     subpix_max_half_window: int = 8
     subpix_iterations: int = 40
     subpix_epsilon: float = 1e-3
-    edge_margin_px: float = 4.0
+    edge_margin_px: float = 8.0  # ROS camera_calibration uses 8 px too
     charuco_min_corners: int = 6
 
     def __post_init__(self) -> None:

@@ -162,9 +162,19 @@ class CalibrationSession:
     # ------------------------------------------------------------------ frames
     def add_view(self, left: np.ndarray, right: np.ndarray, name: str | None = None) -> Verdict:
         """Detect the board in a stereo frame; capture it when it is a good new view."""
-        o = self.options
         gl, gr = to_gray(left), to_gray(right)
-        dl, dr = detect(gl, self.board, o.detect), detect(gr, self.board, o.detect)
+        dl, dr = self.detect_pair(gl, gr)
+        return self.judge(gl, gr, dl, dr, name)
+
+    def detect_pair(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[Detection, Detection]:
+        """The board in both (grey) images; reusable for repeated frames (see :meth:`judge`)."""
+        o = self.options.detect
+        return detect(left_gray, self.board, o), detect(right_gray, self.board, o)
+
+    def judge(self, gl: np.ndarray, gr: np.ndarray, dl: Detection, dr: Detection,
+              name: str | None = None) -> Verdict:
+        """The capture decision for a frame whose board detections are already known."""
+        o = self.options
         tr = self._track
         moved = max(motion_px(tr.left.corners if tr.left else None, tr.left.ids if tr.left else None,
                               dl.corners, dl.ids),

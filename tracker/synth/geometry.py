@@ -1,0 +1,216 @@
+"""Analytic ray casting of the studio's primitives, vectorised over pixels with numpy.
+
+Rays leave a pinhole at the origin ``o`` (the camera centre in the primitive's frame) along
+``d = (xn, yn, 1)`` where ``(xn, yn)`` are normalised image coordinates, so a hit's ray parameter
+``t`` is directly its depth ``z`` in the camera frame when ``o = 0``. Every caster takes the grid as
+two 1-D arrays (``xn`` per column, ``yn`` per row) and returns an (rows, cols) float32 array of
+``t`` with ``inf`` where the ray misses.
+
+Primitives: ellipsoids (centre, rotation, radii), capsules (segment and radius), axis-aligned
+boxes (room furniture) and planes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+INF = np.float32(np.inf)
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+# --------------------------------------------------------------------------- primitives
+ELLIPSOID, CAPSULE = 0, 1
+
+
+@dataclass
+class Prim:
+    """One body primitive in a camera frame.
+
+    ``kind`` is :data:`ELLIPSOID` (``c``, ``R`` columns = local axes, ``radii``) or
+    :data:`CAPSULE` (segment ``a``-``b``, radius ``r``). ``material`` names the appearance,
+    ``part`` the body part it belongs to (for visibility and boxes).
+    """
+
+    kind: int
+    material: str
+    part: str
+    c: np.ndarray | None = None
+    R: np.ndarray | None = None
+    radii: np.ndarray | None = None
+    a: np.ndarray | None = None
+    b: np.ndarray | None = None
+    r: float = 0.0
+    tex_o: np.ndarray | None = None  # origin and axes of the cloth texture's frame (the body's)
+    tex_R: np.ndarray | None = None
+    owner: int = 0  # which person (0 = the tracked one)
+
+    def transformed(self, R: np.ndarray, T: np.ndarray) -> "Prim":
+        """The primitive in another frame: ``x' = R @ x + T``."""
+        to = None if self.tex_o is None else R @ self.tex_o + T
+        tR = None if self.tex_R is None else R @ self.tex_R
+        if self.kind == ELLIPSOID:
+            return Prim(ELLIPSOID, self.material, self.part, c=R @ self.c + T, R=R @ self.R,
+                        radii=self.radii, tex_o=to, tex_R=tR, owner=self.owner)
+        return Prim(CAPSULE, self.material, self.part, a=R @ self.a + T, b=R @ self.b + T, r=self.r,
+                    tex_o=to, tex_R=tR, owner=self.owner)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        if self.kind == ELLIPSOID:
+            return self.c, float(np.max(self.radii))
+        mid = 0.5 * (self.a + self.b)
+        return mid, 0.5 * float(np.linalg.norm(self.b - self.a)) + self.r
+
+
+def sphere_bbox(c: np.ndarray, r: float, fx: float, fy: float, cx: float, cy: float,
+                width: int, height: int, near: float = 0.05) -> tuple[int, int, int, int] | None:
+    """Conservative pixel box ``(u0, v0, u1, v1)`` (exclusive ends) of a sphere, clipped."""
+    z = float(c[2])
+    if z - r < near:
+        if z + r < near:
+            return None
+        return 0, 0, width, height
+    zmin = z - r
+    xs = (float(c[0]) - r, float(c[0]) + r)
+    ys = (float(c[1]) - r, float(c[1]) + r)
+    us = [fx * x / zz + cx for x in xs for zz in (zmin, z + r)]
+    vs = [fy * y / zz + cy for y in ys for zz in (zmin, z + r)]
+    u0, u1 = int(math.floor(min(us))) - 1, int(math.ceil(max(us))) + 2
+    v0, v1 = int(math.floor(min(vs))) - 1, int(math.ceil(max(vs))) + 2
+    u0, v0 = max(u0, 0), max(v0, 0)
+    u1, v1 = min(u1, width), min(v1, height)
+    if u0 >= u1 or v0 >= v1:
+        return None
+    return u0, v0, u1, v1
+
+
+# --------------------------------------------------------------------------- casters
+def _solve(a, b, c):
+    """Smallest positive root of ``a t^2 + 2 b t + c = 0`` (inf if none)."""
+    h = b * b - a * c
+    ok = h >= 0
+    sq = np.sqrt(np.where(ok, h, 0))
+    t0 = (-b - sq) / a
+    t1 = (-b + sq) / a
+    t = np.where(t0 > 1e-4, t0, t1)
+    return np.where(ok & (t > 1e-4), t, INF).astype(np.float32)
+
+
+def cast_ellipsoid(xn: np.ndarray, yn: np.ndarray, c: np.ndarray, R: np.ndarray,
+                   radii: np.ndarray, o: np.ndarray | None = None) -> np.ndarray:
+    M = (R.T / np.asarray(radii)[:, None]).astype(np.float64)  # local unit-sphere coords
+    oo = -np.asarray(c, dtype=np.float64) if o is None else np.asarray(o) - c
+    op = (M @ oo).astype(np.float32)
+    X = xn[None, :].astype(np.float32)
+    Y = yn[:, None].astype(np.float32)
+    d0 = M[0, 0] * X + M[0, 1] * Y + np.float32(M[0, 2])
+    d1 = M[1, 0] * X + M[1, 1] * Y + np.float32(M[1, 2])
+    d2 = M[2, 0] * X + M[2, 1] * Y + np.float32(M[2, 2])
+    a = d0 * d0 + d1 * d1 + d2 * d2
+    b = d0 * op[0] + d1 * op[1] + d2 * op[2]
+    cc = np.float32(op @ op - 1.0)
+    return _solve(a, b, cc)
+
+
+def ellipsoid_local(xn, yn, t, c, R, radii):
+    """Unit-sphere local coordinates (N,3) of hits ``t`` at flat pixel coords ``xn``, ``yn``."""
+    p = np.stack([xn * t, yn * t, t], axis=-1) - c
+    return (p @ R) / np.asarray(radii)
+
+
+def ellipsoid_normals(q: np.ndarray, R: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    n = (q / np.asarray(radii)) @ R.T
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray, r: float,
+                 o: np.ndarray | None = None) -> np.ndarray:
+    o = np.zeros(3) if o is None else np.asarray(o, dtype=np.float64)
+    ba = (pb - pa).astype(np.float64)
+    oa = o - pa
+    baba = float(ba @ ba)
+    baoa = float(ba @ oa)
+    oaoa = float(oa @ oa)
+    X = xn[None, :].astype(np.float32)
+    Y = yn[:, None].astype(np.float32)
+    dd = X * X + Y * Y + np.float32(1.0)
+    bard = np.float32(ba[0]) * X + np.float32(ba[1]) * Y + np.float32(ba[2])
+    rdoa = np.float32(oa[0]) * X + np.float32(oa[1]) * Y + np.float32(oa[2])
+    a = baba * dd - bard * bard
+    b = baba * rdoa - baoa * bard
+    c = np.float32(baba * oaoa - baoa * baoa - r * r * baba)
+    h = b * b - a * c
+    ok = (h >= 0) & (a > 1e-12)
+    t = np.where(ok, (-b - np.sqrt(np.where(ok, h, 0))) / np.where(a > 1e-12, a, 1), INF)
+    y = baoa + t * bard
+    tcyl = np.where(ok & (y > 0) & (y < baba) & (t > 1e-4), t, INF)
+    # spherical caps
+    out = tcyl
+    for p in (pa, pb):
+        oc = o - p
+        bb = np.float32(oc[0]) * X + np.float32(oc[1]) * Y + np.float32(oc[2])
+        ts = _solve(dd, bb, np.float32(oc @ oc - r * r))
+        out = np.minimum(out, ts)
+    return out.astype(np.float32)
+
+
+def capsule_normals(pts: np.ndarray, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    ba = pb - pa
+    h = np.clip(((pts - pa) @ ba) / float(ba @ ba), 0.0, 1.0)
+    n = pts - (pa + h[:, None] * ba)
+    return n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-9)
+
+
+def cast_box(dx: np.ndarray, dy: np.ndarray, dz: np.ndarray, o: np.ndarray,
+             lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Slab test of an axis-aligned box for rays ``o + t (dx, dy, dz)`` (full arrays).
+
+    Returns ``t`` (inf on a miss) and the index 0..5 of the face hit (axis*2 + (1 if max side)).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tn = np.full(dx.shape, -np.inf, dtype=np.float32)
+        tf = np.full(dx.shape, np.inf, dtype=np.float32)
+        face = np.zeros(dx.shape, dtype=np.int8)
+        for ax, d in enumerate((dx, dy, dz)):
+            inv = np.float32(1.0) / d
+            t1 = (np.float32(lo[ax] - o[ax])) * inv
+            t2 = (np.float32(hi[ax] - o[ax])) * inv
+            tmin = np.minimum(t1, t2)
+            tmax = np.maximum(t1, t2)
+            better = tmin > tn
+            face = np.where(better, np.int8(ax * 2) + (t2 < t1).astype(np.int8), face)
+            tn = np.where(better, tmin, tn)
+            tf = np.minimum(tf, tmax)
+        hit = (tn <= tf) & (tn > 1e-4)
+    return np.where(hit, tn, INF).astype(np.float32), face
+
+
+def box_normal(face: np.ndarray) -> np.ndarray:
+    """Outward normals (N,3) for face indices from :func:`cast_box`."""
+    n = np.zeros(face.shape + (3,), dtype=np.float32)
+    ax = face // 2
+    sign = np.where(face % 2 == 1, 1.0, -1.0).astype(np.float32)
+    for a in range(3):
+        n[..., a] = np.where(ax == a, sign, 0)
+    return n

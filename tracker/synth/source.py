@@ -1,0 +1,459 @@
+"""``SyntheticSource``: rendered frames with exact ground truth, behind the common Source interface.
+
+Per seed the studio draws a room, a person (size, skin tone, clothes), the camera(s) and the
+light; the static room is ray-cast once per camera, and each frame only the people's screen
+region is cast again (z-buffered against the room) and run through the sensor models. A frame is
+a pure function of (scenario, seed, kind, present, frame index): seeking and re-reading give
+identical images.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..calib import Calibration
+from ..errors import InputError
+from ..types import KINDS, GestureLabel, GroundTruthFrame, GroundTruthJoint, Frame
+from ..sources.base import Source, SourceInfo
+from .appearance import Look, sample_look
+from .body import POSE_CHANNELS, BodyDims, Skeleton, pose_skeleton
+from .camera import VirtualCamera
+from .geometry import rot_x, rot_z
+from .render import Lighting, PersonLayer, composite, render_people
+from .room import Room, build_room, render_room
+from .scenarios import SCENARIOS, Plan, Stage, build_plan, check_scenario
+from .sensor import ColorSensor, DepthSensor
+
+FPS = 30.0
+BOXED = ("head", "left_hand", "right_hand")
+#: which primitives' pixels count as seeing a point-like joint
+JOINT_GROUPS = {
+    "torso": {"torso"},
+    "left_shoulder": {"left_shoulder", "left_upper_arm", "torso"},
+    "right_shoulder": {"right_shoulder", "right_upper_arm", "torso"},
+    "left_elbow": {"left_upper_arm", "left_forearm"},
+    "right_elbow": {"right_upper_arm", "right_forearm"},
+    "head": {"head"},
+    "left_hand": {"left_hand"},
+    "right_hand": {"right_hand"},
+}
+
+
+@dataclass(frozen=True)
+class StudioOptions:
+    """Knobs of the studio that are not the scenario's."""
+
+    exposure_target: float = 0.2  # linear mid-grey the auto exposure aims the room's median at
+    shutter: float = 0.5  # exposure time as a share of the frame interval (motion blur)
+    blur_step_px: float = 2.5  # a hand moving more than this during the exposure adds a sub-sample
+    max_subsamples: int = 6
+    min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
+    depth_scale: float = 0.001
+
+    def __post_init__(self) -> None:
+        if not (0 < self.exposure_target < 1 and 0 <= self.shutter <= 1 and self.blur_step_px > 0
+                and self.max_subsamples >= 1 and self.min_visible_px >= 1 and self.depth_scale > 0):
+            raise ValueError("StudioOptions: a value is out of range")
+
+
+class _View:
+    """One camera of the rig with its room render and sensor."""
+
+    def __init__(self, cam: VirtualCamera, R_wc: np.ndarray, t_wc: np.ndarray, room: Room) -> None:
+        self.cam, self.R_wc, self.t_wc = cam, R_wc, t_wc
+        self.bg_color, self.bg_z, self.bg_dropout = render_room(room, cam, R_wc, t_wc)
+        fp = np.zeros((cam.ch, cam.cw), bool)
+        if cam.map_x is None:
+            fp[:] = True
+        else:
+            fp[np.clip(np.round(cam.map_y), 0, cam.ch - 1).astype(int),
+               np.clip(np.round(cam.map_x), 0, cam.cw - 1).astype(int)] = True
+        self.footprint = fp
+        self.light: Lighting | None = None
+        self.sensor: ColorSensor | None = None
+
+
+def _interp(ch: dict[str, np.ndarray], f: float) -> dict[str, float]:
+    n = len(ch["x"])
+    f = min(max(f, 0.0), n - 1.0)
+    i0 = int(math.floor(f))
+    i1 = min(i0 + 1, n - 1)
+    w = f - i0
+    out = {k: float(v[i0] * (1 - w) + v[i1] * w) for k, v in ch.items()}
+    out["present"] = float(ch["present"][int(round(f))])
+    return out
+
+
+class SyntheticSource(Source):
+    """A rendered scenario (see :data:`SCENARIOS`) seen by an ``rgbd``, ``stereo`` or ``mono`` camera.
+
+    ``frames`` is the length (``None``: the scenario's natural length, e.g. the whole gesture
+    script); ``loop`` restarts at the end; ``realtime`` paces :meth:`read` at 30 frames a second.
+    """
+
+    def __init__(self, scenario: str, kind: str = "rgbd", frames: int | None = 300, seed: int = 0,
+                 present: bool = False, loop: bool = False, realtime: bool = False,
+                 width: int = 640, height: int = 480, options: StudioOptions = StudioOptions()) -> None:
+        check_scenario(scenario)
+        if kind not in KINDS:
+            raise InputError(f"unknown synthetic camera kind {kind!r}; choose one of {', '.join(KINDS)}")
+        if frames is not None and int(frames) < 1:
+            raise InputError(f"synthetic:{scenario}: frames must be at least 1, got {frames}")
+        if width < 64 or height < 48:
+            raise InputError(f"synthetic:{scenario}: the image size {width}x{height} is too small")
+        self.scenario, self.kind, self.seed, self.present = scenario, kind, int(seed), bool(present)
+        self.loop, self.realtime, self.o = bool(loop), bool(realtime), options
+        self.width, self.height = int(width), int(height)
+        sidx = SCENARIOS.index(scenario)
+        world = np.random.default_rng([self.seed, sidx, 7001])
+        camrng = np.random.default_rng([self.seed, 7002, KINDS.index(kind)])
+        self._noise_key = [self.seed, sidx, KINDS.index(kind), int(self.present)]
+        # ---- world: camera pose, the person, the room
+        cam_h = float(world.uniform(1.35, 1.55))
+        pitch = math.radians(world.uniform(2.0, 7.0))
+        roll = math.radians(world.uniform(-1.5, 1.5))
+        self.R_cam = rot_z(roll) @ rot_x(pitch)  # world -> left/colour camera
+        self.camera_height = cam_h
+        self.dims = BodyDims.sample(world)
+        skin_scn = scenario == "skin"
+        self.look: Look = sample_look(world, beige=skin_scn, short_sleeves=True if skin_scn else None)
+        self.other_dims = BodyDims.sample(world)
+        self.other_look: Look = sample_look(world)
+        self.room = build_room(world, cam_h, skin=self.look.skin if skin_scn else None)
+        near, far = (1.2, 2.0) if scenario not in ("sign", "gestures") else (1.3, 1.9)
+        person_z = float(world.uniform(near, far))
+        person_z = min(person_z, self.room.back_z - 0.9)
+        # ---- cameras
+        intrinsics, cams = self._cameras(camrng)
+        self.views = [_View(c, R_wc, t_wc, self.room) for c, R_wc, t_wc in cams]
+        fx = self.views[0].cam.fx
+        stage = Stage(fx=fx, width=self.width, back_z=self.room.back_z, person_z=person_z,
+                      person_x=float(world.uniform(-0.15, 0.15)) * person_z)
+        self.plan: Plan = build_plan(scenario, self.dims, world, stage, self.present, frames)
+        self.n = self.plan.n
+        # ---- light and sensors
+        wb = np.array([world.uniform(0.82, 1.15), 1.0, world.uniform(0.82, 1.15)], np.float32)
+        lum = np.median(self.views[0].bg_color.mean(axis=2))
+        exposure = float(np.clip(options.exposure_target / max(lum, 1e-3), 0.3, 6.0))
+        for k, v in enumerate(self.views):
+            lp = v.R_wc @ self.room.light_pos + v.t_wc
+            up = v.R_wc @ np.array([0.0, -1.0, 0.0])
+            v.light = Lighting(light_pos=lp, power=self.room.light_power, ambient=self.room.ambient, up=up)
+            rng_s = np.random.default_rng([self.seed, sidx, 7003 + k])
+            v.sensor = ColorSensor(self.width, self.height, wb * (1 + 0.02 * k) * exposure, rng_s)
+        self.depth_sensor = None
+        if kind == "rgbd":
+            v = self.views[0]
+            self.depth_sensor = DepthSensor(v.cam.fx, self.width, self.height,
+                                            np.random.default_rng([self.seed, sidx, 7010]))
+            self._room_shadow = self.depth_sensor.shadow(v.bg_z)
+            self._room_edges = self.depth_sensor.edges(v.bg_z)
+        self.calibration = self._calibration(intrinsics)
+        spec = f"synthetic:{scenario}"
+        desc = (f"synthetic scenario '{scenario}' ({kind}, seed {self.seed}"
+                f"{', present from the start' if self.present else ''}), {self.width}x{self.height}")
+        self.info = SourceInfo(spec=spec, kind=kind, description=desc, live=False,
+                               frames=None if self.loop else self.n, fps=FPS)
+        self._index = 0
+        self._gt_cache: dict[int, GroundTruthFrame] = {}
+        self._t0: float | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def _cameras(self, rng: np.random.Generator):
+        W, H = self.width, self.height
+        s = W / 640.0
+        if self.kind == "rgbd":
+            fx = rng.uniform(515, 535) * s
+            K = np.array([[fx, 0, (W - 1) / 2 + rng.uniform(-4, 4) * s],
+                          [0, fx * rng.uniform(0.998, 1.002), (H - 1) / 2 + rng.uniform(-4, 4) * s],
+                          [0, 0, 1]])
+            D = np.zeros(5)
+            return (K, D, None), [(VirtualCamera(K, D, W, H), self.R_cam, np.zeros(3))]
+        if self.kind == "mono":
+            fx = rng.uniform(560, 640) * s
+            K = np.array([[fx, 0, (W - 1) / 2 + rng.uniform(-8, 8) * s],
+                          [0, fx * rng.uniform(0.995, 1.005), (H - 1) / 2 + rng.uniform(-8, 8) * s],
+                          [0, 0, 1]])
+            D = np.array([rng.uniform(-0.12, -0.03), rng.uniform(0.0, 0.08), rng.uniform(-5e-4, 5e-4),
+                          rng.uniform(-5e-4, 5e-4), 0.0])
+            return (K, D, None), [(VirtualCamera(K, D, W, H), self.R_cam, np.zeros(3))]
+        fx = rng.uniform(540, 600) * s
+        K1 = np.array([[fx, 0, (W - 1) / 2 + rng.uniform(-8, 8) * s],
+                       [0, fx * rng.uniform(0.997, 1.003), (H - 1) / 2 + rng.uniform(-8, 8) * s], [0, 0, 1]])
+        fx2 = fx * rng.uniform(0.99, 1.01)
+        K2 = np.array([[fx2, 0, (W - 1) / 2 + rng.uniform(-8, 8) * s],
+                       [0, fx2 * rng.uniform(0.997, 1.003), (H - 1) / 2 + rng.uniform(-8, 8) * s], [0, 0, 1]])
+
+        def dist():
+            return np.array([rng.uniform(-0.25, -0.1), rng.uniform(0.02, 0.1), rng.uniform(-1e-3, 1e-3),
+                             rng.uniform(-1e-3, 1e-3), 0.0])
+
+        D1, D2 = dist(), dist()
+        baseline = rng.uniform(0.06, 0.12)
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        ang = math.radians(rng.uniform(0.5, 1.5))
+        R, _ = cv2.Rodrigues(axis * ang)
+        C2 = np.array([baseline, rng.uniform(-0.003, 0.003), rng.uniform(-0.003, 0.003)])
+        T = -R @ C2
+        cam1 = VirtualCamera(K1, D1, W, H)
+        cam2 = VirtualCamera(K2, D2, W, H)
+        return ((K1, D1, (K2, D2, R, T)),
+                [(cam1, self.R_cam, np.zeros(3)), (cam2, R @ self.R_cam, T)])
+
+    def _calibration(self, intrinsics) -> Calibration:
+        Kl, Dl, extra = intrinsics
+        meta = {"synthetic": f"{self.scenario} seed {self.seed}"}
+        if self.kind == "rgbd":
+            return Calibration(kind="rgbd", width=self.width, height=self.height, K=_ro(Kl), D=_ro(Dl),
+                               depth_scale=self.o.depth_scale, meta=meta).validate("synthetic calibration")
+        if self.kind == "mono":
+            return Calibration(kind="mono", width=self.width, height=self.height, K=_ro(Kl), D=_ro(Dl),
+                               meta=meta).validate("synthetic calibration")
+        K2, D2, R, T = extra
+        return Calibration(kind="stereo", width=self.width, height=self.height, K=_ro(Kl), D=_ro(Dl),
+                           K2=_ro(K2), D2=_ro(D2), R=_ro(R), T=_ro(T), meta=meta
+                           ).validate("synthetic calibration")
+
+    # ------------------------------------------------------------------ people
+    def _skeletons(self, f: float) -> tuple[Skeleton | None, Skeleton | None]:
+        p = _interp(self.plan.main, f)
+        main = None
+        if p["present"] > 0.5:
+            main = pose_skeleton(p, self.dims, self.R_cam, self.camera_height, self.look.short_sleeves, 0)
+        other = None
+        if self.plan.other is not None:
+            q = _interp(self.plan.other, f)
+            if q["present"] > 0.5:
+                other = pose_skeleton(q, self.other_dims, self.R_cam, self.camera_height,
+                                      self.other_look.short_sleeves, 1)
+        return main, other
+
+    def _layer(self, view: _View, k: int, skels) -> PersonLayer:
+        prims = []
+        for s in skels:
+            if s is not None:
+                prims.extend(s.prims)
+        if k > 0:
+            prims = [p.transformed(view.R_wc @ self.R_cam.T, view.t_wc) for p in prims]
+        return render_people(view.cam, prims, {0: self.look, 1: self.other_look}, view.light,
+                             silhouette_parts=BOXED if k == 0 else ())
+
+    def _subsamples(self, i: int, main: Skeleton | None) -> list[float]:
+        if main is None or self.o.shutter <= 0:
+            return [float(i)]
+        half = 0.5 * self.o.shutter
+        a, _ = self._skeletons(i - half)
+        b, _ = self._skeletons(i + half)
+        if a is None or b is None:
+            return [float(i)]
+        cam = self.views[0].cam
+        disp = 0.0
+        for name in ("left_hand", "right_hand", "head"):
+            ua = cam.project(a.joints[name][None])[0]
+            ub = cam.project(b.joints[name][None])[0]
+            disp = max(disp, float(np.hypot(*(ua - ub))))
+        n = int(np.clip(math.ceil(disp / self.o.blur_step_px), 1, self.o.max_subsamples))
+        if n == 1:
+            return [float(i)]
+        return list(i - half + (np.arange(n) + 0.5) * (2 * half / n))
+
+    # ------------------------------------------------------------------ frames
+    @property
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, index: int) -> None:
+        if not 0 <= int(index) < self.n:
+            raise InputError(f"{self.info.spec}: frame {index} is outside 0..{self.n - 1}")
+        self._index = int(index)
+        self._t0 = None
+
+    def __len__(self) -> int:
+        return self.n
+
+    def read(self) -> Frame | None:
+        if self._index >= self.n:
+            if not self.loop:
+                return None
+            self._index = 0
+        i = self._index
+        self._index += 1
+        if self.realtime:
+            now = time.monotonic()
+            if self._t0 is None:
+                self._t0 = now - i / FPS
+            wait = self._t0 + i / FPS - now
+            if wait > 0:
+                time.sleep(wait)
+        return self.render(i)
+
+    def render(self, i: int) -> Frame:
+        """Frame ``i`` (also caches its ground truth)."""
+        if not 0 <= i < self.n:
+            raise InputError(f"{self.info.spec}: frame {i} is outside 0..{self.n - 1}")
+        rng = np.random.default_rng(self._noise_key + [i])
+        main, other = self._skeletons(float(i))
+        times = self._subsamples(i, main)
+        sk_at = {float(i): (main, other)}
+        images = []
+        depth = None
+        gt_layer = None
+        for k, view in enumerate(self.views):
+            acc = None
+            zc = None
+            for t in times:
+                skels = sk_at.get(t)
+                if skels is None:
+                    skels = sk_at[t] = self._skeletons(t)
+                layer = self._layer(view, k, skels)
+                col = view.bg_color.copy() if layer.roi is not None else view.bg_color
+                z = view.bg_z.copy() if (k == 0 and self.kind == "rgbd") else None
+                if layer.roi is not None:
+                    composite(view.bg_color, view.bg_z, layer, col, z)
+                acc = col if acc is None else acc + col
+                if t == times[len(times) // 2]:
+                    zc = z
+                if k == 0 and abs(t - i) < 1e-9:
+                    gt_layer = layer
+            if len(times) > 1:
+                acc = acc * np.float32(1.0 / len(times))
+            raw = view.cam.to_raw(acc)
+            gain = 1.0 if self.plan.gain is None else float(self.plan.gain[i])
+            tint = None if self.plan.tint is None else self.plan.tint[i]
+            ramp = None
+            if self.plan.ramp is not None and abs(self.plan.ramp[i]) > 1e-3:
+                x = np.linspace(-1, 1, self.width, dtype=np.float32)
+                ramp = np.broadcast_to(1 + np.float32(self.plan.ramp[i]) * x, (self.height, self.width))
+            images.append(view.sensor.capture(raw, rng, gain, tint, ramp))
+            if k == 0 and self.kind == "rgbd":
+                depth = self._depth(zc if zc is not None else view.bg_z, view, rng)
+        if gt_layer is None:
+            gt_layer = self._layer(self.views[0], 0, (main, other))
+        self._gt_cache[i] = self._ground_truth(i, main, gt_layer)
+        if len(self._gt_cache) > 64:
+            self._gt_cache.pop(next(iter(self._gt_cache)))
+        return Frame(index=i, t=i / FPS, color=images[0], depth=depth,
+                     right=images[1] if self.kind == "stereo" else None)
+
+    def _depth(self, z: np.ndarray, view: _View, rng: np.random.Generator) -> np.ndarray:
+        ds = self.depth_sensor
+        u = ds.uniform.draw(rng)
+        holes = self._room_shadow | (self._room_edges & (u < ds.o.edge_hole_prob))
+        changed = z != view.bg_z
+        if changed.any():
+            rows = np.nonzero(changed.any(axis=1))[0]
+            cols = np.nonzero(changed.any(axis=0))[0]
+            fb = view.cam.fx * ds.o.projector_baseline
+            wmax = int(math.ceil(fb * (1 / ds.o.min_range - 1 / ds.o.max_range)))
+            r0, r1 = max(rows[0] - 2, 0), min(rows[-1] + 3, z.shape[0])
+            c0, c1 = max(cols[0] - wmax - 2, 0), min(cols[-1] + 3, z.shape[1])
+            sub = z[r0:r1, c0:c1]
+            e = ds.edges(sub) & (u[r0:r1, c0:c1] < ds.o.edge_hole_prob)
+            holes[r0:r1, c0:c1] = ds.shadow(sub) | e
+        dropout = view.bg_dropout
+        if changed.any():
+            dropout = np.where(changed, np.float32(0.0), dropout)
+        return ds.capture(z, holes, dropout, rng, self.o.depth_scale)
+
+    # ------------------------------------------------------------------ ground truth
+    def _ground_truth(self, i: int, main: Skeleton | None, layer: PersonLayer) -> GroundTruthFrame:
+        if main is None:
+            return GroundTruthFrame(frame=i, person=False, joints={})
+        cam = self.views[0].cam
+        W, H = self.width, self.height
+        joints = {}
+        names = list(JOINT_GROUPS)
+        order = ["head", "torso", "left_shoulder", "left_elbow", "left_hand", "right_shoulder",
+                 "right_elbow", "right_hand"]
+        assert set(order) == set(names)
+        for name in order:
+            xyz = main.joints[name]
+            uv = cam.project(xyz[None])[0]
+            inside = bool(0 <= uv[0] <= W - 1 and 0 <= uv[1] <= H - 1 and xyz[2] > 0)
+            box = None
+            visible = False
+            if layer.roi is not None:
+                u0, v0, u1, v1 = layer.roi
+                mask = layer.part_mask(JOINT_GROUPS[name])
+                if name in BOXED:
+                    sil = layer.silhouettes.get(name)
+                    vis_px = int(np.count_nonzero(mask & self.views[0].footprint[v0:v1, u0:u1]))
+                    if sil is not None:
+                        raw = cam.canvas_to_raw(sil[0], sil[1])
+                        ok = (raw[:, 0] >= -0.5) & (raw[:, 0] < W - 0.5) & (raw[:, 1] >= -0.5) & (raw[:, 1] < H - 0.5)
+                        if ok.any():
+                            r = raw[ok]
+                            x0, y0 = r.min(axis=0)
+                            x1, y1 = r.max(axis=0)
+                            box = (float(x0), float(y0), float(x1 - x0 + 1), float(y1 - y0 + 1))
+                    visible = box is not None and vis_px >= self.o.min_visible_px
+                elif inside:
+                    cu = xyz[0] / xyz[2] * cam.fx + cam.ccx
+                    cv = xyz[1] / xyz[2] * cam.fy + cam.ccy
+                    iu, iv = int(round(cu)) - u0, int(round(cv)) - v0
+                    win = mask[max(iv - 1, 0):iv + 2, max(iu - 1, 0):iu + 2]
+                    visible = bool(win.size and win.any())
+            joints[name] = GroundTruthJoint(xyz=tuple(float(x) for x in xyz),
+                                            uv=(float(uv[0]), float(uv[1])),
+                                            visible=bool(visible and inside) if name not in BOXED else visible,
+                                            box=box)
+        return GroundTruthFrame(frame=i, person=True, joints=joints)
+
+    def ground_truth(self, i: int) -> GroundTruthFrame:
+        """The exact ground truth of frame ``i`` (see docs/synthetic-studio.md)."""
+        if not 0 <= i < self.n:
+            raise InputError(f"{self.info.spec}: frame {i} is outside 0..{self.n - 1}")
+        gt = self._gt_cache.get(i)
+        if gt is None:
+            main, other = self._skeletons(float(i))
+            layer = self._layer(self.views[0], 0, (main, other))
+            gt = self._ground_truth(i, main, layer)
+        return gt
+
+    def gestures(self) -> list[GestureLabel]:
+        """The scripted gestures (non-empty for the ``gestures`` scenario)."""
+        return list(self.plan.labels)
+
+    def close(self) -> None:
+        self._gt_cache.clear()
+
+
+def _ro(a) -> np.ndarray:
+    a = np.array(a, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+def render_recording(scenario: str, out: str | Path, kind: str = "rgbd", frames: int | None = 300,
+                     seed: int = 0, present: bool = False, overwrite: bool = False) -> Path:
+    """Render a scenario into a recording folder (with ``groundtruth.jsonl`` and ``gestures.json``)."""
+    from ..recording import RecordingWriter, ThreadedRecordingWriter
+
+    src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
+    out = Path(out)
+    meta = {"synthetic": {"scenario": scenario, "seed": int(seed), "present": bool(present),
+                          "kind": kind}}
+    writer = ThreadedRecordingWriter(RecordingWriter(out, kind, src.calibration, FPS,
+                                                     overwrite=overwrite, extra_meta=meta))
+    ok = False
+    try:
+        for i in range(src.n):
+            frame = src.render(i)
+            writer.submit(frame, src.ground_truth(i))
+        labels = src.gestures()
+        if labels:
+            writer.write_gestures(labels)
+        ok = True
+    finally:
+        if ok:
+            writer.close()
+        else:
+            writer.close_quietly()
+    return out

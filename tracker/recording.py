@@ -797,6 +797,14 @@ class ThreadedRecordingWriter:
         self.writer.close()
         self._raise_error()
 
+    def close_quietly(self) -> None:
+        """:meth:`close` without re-raising an earlier write error (it was already reported)."""
+        try:
+            self.close()
+        except Exception:
+            if self._error is None:
+                raise
+
     def __enter__(self) -> "ThreadedRecordingWriter":
         return self
 

@@ -19,6 +19,7 @@ from app.cli import main
 from tracker.errors import InputError
 from tracker.recording import RecordingReader
 from tracker.sources.devices import ENV_FAKE, frame_counter
+from tracker.sources.devices import fake_devices as fake_cams
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -189,3 +190,23 @@ def test_record_copies_ground_truth_and_gestures(tmp_path):
     out2 = tmp_path / "out2"
     assert main(["record", str(src), str(out2), "--no-labels"]) == 0
     assert RecordingReader(out2).ground_truth() is None and RecordingReader(out2).gestures() is None
+
+
+def test_record_reports_a_failing_disk_and_keeps_what_was_written(tmp_path, monkeypatch, capsys):
+    from tracker.recording import RecordingWriter
+
+    real = RecordingWriter.write_encoded
+
+    def write_encoded(self, enc):
+        if self.frames_written == 5:
+            raise InputError(f"{self.path}: cannot write frame 5 (No space left on device)")
+        real(self, enc)
+
+    monkeypatch.setattr(RecordingWriter, "write_encoded", write_encoded)
+    out = tmp_path / "rec"
+    with fake_cams({0: "fps=0"}):
+        assert main(["record", "camera:0", str(out), "--frames", "40", "--max-queue", "2"]) == 2
+    err = capsys.readouterr()
+    assert "No space left on device" in err.err and "5 frames before it are saved" in err.err
+    assert "saved 5 frames" in err.out
+    assert len(list(RecordingReader(out))) == 5

@@ -87,9 +87,14 @@ def run(args: argparse.Namespace) -> int:
     why: list[str] = []
 
     def on_signal(signum, _frame):
+        if draining.is_set():
+            # a second signal while the queue drains: stop now; what is on disk stays valid
+            raise KeyboardInterrupt
         if not why:
             why.append({signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}.get(signum, "signal"))
         stop.set()
+
+    draining = threading.Event()
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     source = writer = tw = None
@@ -131,7 +136,11 @@ def run(args: argparse.Namespace) -> int:
             gt = gt_of(frame.index) if callable(gt_of) else None
             if gt is not None:
                 gt = replace(gt, frame=n)
-            tw.submit(frame, gt)
+            try:
+                tw.submit(frame, gt)
+            except BodydeskError as exc:  # the writer failed (e.g. the disk is full)
+                failure = exc
+                break
             written[frame.index] = n
             n += 1
             t_first = frame.t if t_first is None else t_first
@@ -145,8 +154,16 @@ def run(args: argparse.Namespace) -> int:
             if tw is not None:
                 if source is not None and source.info.live and n > 1 and t_last > t_first:
                     writer.fps = round((n - 1) / (t_last - t_first), 3)  # measured rate
-                labels = _copy_gestures(source, tw, written, args.no_labels)
-                tw.close()
+                if tw.pending > 1:
+                    print(f"writing the last {tw.pending} frames (Ctrl-C again to stop now)",
+                          file=sys.stderr, flush=True)
+                draining.set()
+                try:
+                    labels = _copy_gestures(source, tw, written, args.no_labels)
+                    tw.close()
+                except BodydeskError as exc:  # the disk failed: keep what is written
+                    failure = failure or exc
+                    tw.close_quietly()
         finally:
             for s, h in old.items():
                 signal.signal(s, h)

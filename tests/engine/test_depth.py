@@ -187,7 +187,9 @@ def test_raw_stereo_depth_is_registered_to_the_raw_left_image(raw_rig_scene):
         m = np.isclose(depth, zt) & valid
         assert m.sum() > 200
         assert abs(np.median(z[m]) / zt - 1) < 0.02, zt
-    assert res.disparity is not None and res.disparity.shape == (240, 320)
+    w_s, h_s = stage.rect.size_s
+    assert res.disparity is not None and res.disparity.shape == (h_s, w_s)
+    assert res.scale == pytest.approx(w_s / 640)
     assert set(res.timings_ms) == {"rectify", "disparity", "register"}
 
 
@@ -238,8 +240,9 @@ def test_disparity_range_follows_the_working_depth_range():
     st = StereoDepth(cal)
     lo, num = st.disparity_range
     Q = st.rect.Q
-    assert lo <= 0.5 * depth_to_disparity(4.0, Q)
-    assert lo + num >= 0.5 * depth_to_disparity(0.5, Q)
+    s = st.rect.scale
+    assert lo <= s * depth_to_disparity(4.0, Q)
+    assert lo + num >= s * depth_to_disparity(0.5, Q)
     assert num % 16 == 0
 
 
@@ -324,3 +327,28 @@ def test_motorcycle_real_pair_against_middlebury_ground_truth():
     err = np.abs(d[both] - gt[both])
     assert (err > 2.0).mean() < 0.12  # the Middlebury "bad 2.0" rate
     assert np.median(err) < 0.5
+
+
+def test_studio_stereo_depth_at_the_head_and_hands():
+    """On the synthetic studio's raw stereo pair, the depth at the face and the hands matches the
+    ground truth (the head's centre lies ~9 cm behind the face, a hand's ~3 cm behind its skin)."""
+    from tracker.evaluation import in_view
+    from tracker.synth import SyntheticSource
+
+    src = SyntheticSource("calm", kind="stereo", frames=300, seed=0)
+    stage = StereoDepth(src.calibration)
+    errs = {"head": [], "left_hand": [], "right_hand": []}
+    for i in (100, 160, 220):
+        f = src.render(i)
+        g = src.ground_truth(i)
+        assert in_view(g, (src.calibration.width, src.calibration.height))
+        z = stage.process(f).depth_m
+        for name, behind in (("head", 0.09), ("left_hand", 0.03), ("right_hand", 0.03)):
+            j = g.joints[name]
+            x, y, w, h = j.box
+            cx, cy = x + w / 2, y + h / 2
+            patch = z[int(cy - h / 4):int(cy + h / 4) + 1, int(cx - w / 4):int(cx + w / 4) + 1]
+            assert np.isfinite(patch).mean() > 0.5, (i, name)
+            errs[name].append(abs(np.nanmedian(patch) - (j.xyz[2] - behind)))
+    for name, e in errs.items():
+        assert np.median(e) < 0.05, (name, e)

@@ -55,7 +55,7 @@ class StereoOptions:
     num_disparities: int | None = None  # a multiple of 16
     min_depth_m: float = 0.5
     max_depth_m: float = 4.0
-    scale: float = 0.5  # processing scale relative to the raw image
+    scale: float = 0.4  # processing scale relative to the raw image (measured: docs/stereo.md)
     uniqueness_ratio: int = 10
     speckle_window: int = 50  # in processing-scale pixels; 0 disables
     speckle_range: int = 2  # disparity levels (integer px) within a speckle

@@ -140,15 +140,18 @@ def render_stereo(calibration: Calibration, planes: list[Plane], textures: list[
 
 def room_scene(rng: np.random.Generator) -> tuple[list[Plane], list[np.ndarray]]:
     """A working-range scene: a weakly textured wall at 3.8 m, a cupboard at 2.6 m, a person's
-    torso at 1.6 m with a slanted forearm, and a hand at 0.6 m."""
+    torso at 1.6 m with a face (skin: faint texture) in front of it at 1.5 m, a slanted forearm,
+    and a hand (skin) at 0.6 m."""
     textures = [noise_texture(rng, contrast=0.35), noise_texture(rng, contrast=0.8),
-                noise_texture(rng, contrast=0.6), noise_texture(rng, contrast=0.7)]
+                noise_texture(rng, contrast=0.6), noise_texture(rng, contrast=0.7),
+                noise_texture(rng, contrast=0.15, scales=(2.0, 6.0, 18.0))]
     c, s = math.cos(math.radians(35)), math.sin(math.radians(35))
     planes = [
         frontal(3.8, texel_m=0.006, texture=0),
         frontal(2.6, x=-1.0, y=0.1, half_w=0.45, half_h=0.9, texel_m=0.005, texture=1),
+        frontal(1.5, x=0.1, y=-0.35, half_w=0.075, half_h=0.1, texel_m=0.001, texture=4),
         frontal(1.6, x=0.1, y=0.25, half_w=0.22, half_h=0.45, texel_m=0.002, texture=2),
         Plane((0.35, 0.05, 1.35), (c, 0.0, -s), (0.0, 1.0, 0.0), (0.18, 0.05), 0.0015, 3),
-        frontal(0.6, x=-0.05, y=0.05, half_w=0.05, half_h=0.07, texel_m=0.001, texture=3),
+        frontal(0.6, x=-0.05, y=0.05, half_w=0.05, half_h=0.07, texel_m=0.001, texture=4),
     ]
     return planes, textures

@@ -158,4 +158,8 @@ def open_feed(spec: str, hold: int = 3):
     s = spec.strip()
     if s.startswith("images:") or is_pair_folder(s):
         return PairFeed.from_folder(Path(os.path.expanduser(s.removeprefix("images:"))), hold)
+    p = Path(os.path.expanduser(s))
+    if p.is_dir() and not (p / "meta.json").is_file():
+        raise InputError(f"{p}: neither a folder of left*/right* image pairs (e.g. left01.png, "
+                         "right01.png) nor a stereo recording (no meta.json)")
     return SourceFeed(s)

@@ -288,9 +288,7 @@ def check_views(n_views: int, cov: Coverage, options: AcceptOptions = AcceptOpti
     for name, c in (("left", cov), ("right", cov_right)):
         miss = c.missing(req) if c is not None else []
         if miss:
-            problems.append(f"too little coverage in the {name} camera: {', '.join(miss)} "
-                            f"(the spread of the board's {', '.join(m.split()[0] for m in miss)} "
-                            "across the views)")
+            problems.append(f"too little coverage in the {name} camera: {', '.join(miss)}")
     return problems
 
 

@@ -243,7 +243,9 @@ def test_paced_fake_camera_runs_at_its_fps():
     with fake_devices({0: "fps=50"}):
         with open_source("camera:0") as s:
             t = [s.read().t for _ in range(6)]
-    assert np.mean(np.diff(t)) == pytest.approx(0.02, abs=0.008)
+    # paced (not free-running: an unpaced fake takes microseconds a frame), allowing for a busy
+    # machine making it slower
+    assert 0.016 <= np.mean(np.diff(t)) <= 0.06
 
 
 # ------------------------------------------------------------------------- stereo

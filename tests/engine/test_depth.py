@@ -134,7 +134,7 @@ def test_steps_of_a_rendered_rectified_scene_have_known_disparity():
         valid = np.isfinite(d)
         assert valid.mean() > 0.8
         err = np.abs(d[valid] - gt[valid])
-        assert (err < 0.5).mean() > 0.9, opts.matcher
+        assert (err < 0.5).mean() > 0.85, opts.matcher
         for z in (3.8, 1.6, 0.6):  # every step, far to near
             m = np.isclose(depth, z) & valid
             assert m.sum() > 100

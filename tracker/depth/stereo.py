@@ -66,9 +66,10 @@ class StereoOptions:
     pre_filter_cap: int = 31
     texture_threshold: int = 10  # BM only
     pad_left: bool = True  # pad the left border so that it gets disparities too
-    refine_window: int = 9  # sub-pixel refinement (1D Lucas-Kanade) window, px; 0 disables
+    refine_window: int = 5  # sub-pixel refinement (1D Lucas-Kanade) window, px; 0 disables
     refine_sigma: float = 0.8  # Gaussian pre-smoothing for the refinement, px
     refine_max_step: float = 0.75  # a refinement step larger than this (px) is not applied
+    refine_min_texture: float = 0.0  # mean squared x-gradient (grey levels^2/px^2) needed to refine
     alpha: float = 0.0  # stereoRectify's free scaling (0 = only valid pixels, 1 = all pixels)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
 
@@ -111,8 +112,8 @@ class StereoOptions:
             bad(f"alpha must be in [-1, 1] (-1 = OpenCV's default), got {self.alpha}")
         if self.refine_window < 0 or (self.refine_window and self.refine_window % 2 == 0):
             bad(f"refine_window must be 0 (off) or a positive odd number, got {self.refine_window}")
-        if self.refine_sigma < 0 or self.refine_max_step <= 0:
-            bad("refine_sigma must be >= 0 and refine_max_step > 0")
+        if self.refine_sigma < 0 or self.refine_max_step <= 0 or self.refine_min_texture < 0:
+            bad("refine_sigma and refine_min_texture must be >= 0 and refine_max_step > 0")
         if self.num_threads is not None and self.num_threads < 0:
             bad("num_threads must be >= 0")
 
@@ -217,13 +218,14 @@ def lr_consistency(d_left: np.ndarray, d_right: np.ndarray, max_diff: float) -> 
 
 
 def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, window: int,
-                    sigma: float, max_step: float) -> np.ndarray:
+                    sigma: float, max_step: float, min_texture: float = 0.0) -> np.ndarray:
     """One Gauss-Newton (1D Lucas-Kanade) step on each valid disparity.
 
     SGBM's and BM's parabola fit pulls disparities towards whole pixels ("pixel locking"), a bias
     of up to ~0.25 px that a region's median does not average away. Minimising
     ``sum_window (L(x) - R(x - d - delta))^2`` over ``delta`` removes it; steps larger than
-    ``max_step`` (occlusions, edges, no texture) are not applied.
+    ``max_step`` (occlusions, edges, no texture) are not applied, nor are steps where the
+    window's mean squared gradient is below ``min_texture`` (the step would be mostly noise).
     """
     lf = left.astype(np.float32)
     rf = right.astype(np.float32)
@@ -242,6 +244,8 @@ def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, 
     den = cv2.boxFilter(gw * gw, -1, (window, window))
     step = num / (den + np.float32(1e-3))
     keep = np.abs(step) <= max_step
+    if min_texture > 0:
+        keep &= den >= min_texture
     out = np.where(keep, d0 + step, d0)
     out[~valid] = np.nan
     return out
@@ -272,7 +276,7 @@ def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
     d = fixed_to_float(raw, min_d)
     if options.refine_window:
         d = refine_subpixel(d, lg, rg, options.refine_window, options.refine_sigma,
-                            options.refine_max_step)
+                            options.refine_max_step, options.refine_min_texture)
     if options.lr_check == "full":
         rraw = _match(cv2.flip(rg, 1), cv2.flip(lg, 1), matcher, min_d, num_d, options.pad_left)
         dr = cv2.flip(fixed_to_float(rraw, min_d), 1)

@@ -92,9 +92,19 @@ class _ImagePane(pg.GraphicsLayoutWidget):
         self.points[i].setData(c[:, 0], c[:, 1], brush=pg.mkBrush(colour))
         if outline is not None:
             o = np.vstack([outline, outline[:1]]) + 0.5
-            self.outlines[i].setData(o[:, 0], o[:, 1], pen=pg.mkPen(colour, width=2))
+            self.outlines[i].setData(o[:, 0], o[:, 1], connect="all", pen=pg.mkPen(colour, width=2))
         else:
             self.outlines[i].setData([], [])
+
+    def show_hlines(self, i: int, step: int, colour=(0, 230, 0, 200)) -> None:
+        """Horizontal lines every ``step`` image rows over image ``i`` (epipolar lines)."""
+        if self._shape[i] is None:
+            return
+        h, w = self._shape[i]
+        ys = np.arange(step / 2.0, h, step)
+        x = np.tile([0.0, float(w)], len(ys))
+        y = np.repeat(ys, 2)
+        self.outlines[i].setData(x, y, connect="pairs", pen=pg.mkPen(colour, width=1))
 
     def show_history(self, i: int, outlines) -> None:
         xs, ys = [], []
@@ -237,6 +247,7 @@ class ResultsPage(QtWidgets.QWidget):
     discard_clicked = QtCore.Signal()
     back_clicked = QtCore.Signal()
     drop_clicked = QtCore.Signal(str)
+    epipolar_step = 32  # rows between the drawn epipolar lines
 
     def __init__(self, parent=None) -> None:
         super().__init__(parent)
@@ -260,6 +271,7 @@ class ResultsPage(QtWidgets.QWidget):
         self.plot.setBackground("w")
         self.plot.setLabel("left", "RMS reprojection error (px)")
         self.plot.setLabel("bottom", "view (click a bar to inspect it; dashed: stereo RMS)")
+        self.plot.getAxis("left").enableAutoSIPrefix(False)
         self.plot.setMouseEnabled(False, False)
         self.plot.setMenuEnabled(False)
         self.plot.showGrid(y=True, alpha=0.3)
@@ -400,6 +412,7 @@ class ResultsPage(QtWidgets.QWidget):
     def show_update(self, u: LiveUpdate) -> None:
         if u.rectified is not None:
             self.rectified.show_image(0, u.rectified)
+            self.rectified.show_hlines(0, self.epipolar_step)
         if u.depth is not None:
             d = u.depth
             rel = d.difference / max(d.from_size, 1e-9)

@@ -15,7 +15,7 @@ import queue
 import threading
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -50,7 +50,7 @@ class LiveUpdate:
     ready: bool
     problems: tuple[str, ...]
     hint: str
-    rectified: np.ndarray | None = None  # results mode: rectified pair side by side, lines drawn
+    rectified: np.ndarray | None = None  # results mode: the rectified pair side by side
     depth: DepthCheck | None = None  # results mode: board distance from its size vs stereo
     depth_note: str = ""
     outlines: tuple[np.ndarray, ...] = ()  # (4, 2) left-image outline of each captured view
@@ -71,17 +71,6 @@ class _Bridge(QtCore.QObject):
     updated = QtCore.Signal()
 
 
-def draw_epipolar_lines(img: np.ndarray, step: int, colour=(0, 255, 0)) -> np.ndarray:
-    """Horizontal lines every ``step`` rows (in place on a BGR copy)."""
-    import cv2
-
-    out = img if img.ndim == 3 else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-    out = np.ascontiguousarray(out).copy()
-    for y in range(step // 2, out.shape[0], step):
-        cv2.line(out, (0, y), (out.shape[1] - 1, y), colour, 1)
-    return out
-
-
 class CalibrationWorker(QtCore.QObject):
     """Runs the session in a thread; the GUI talks to it only through methods that enqueue."""
 
@@ -93,14 +82,13 @@ class CalibrationWorker(QtCore.QObject):
 
     def __init__(self, spec: str, board: BoardSpec, options: SessionOptions = SessionOptions(),
                  feed_factory: FeedFactory | None = None, min_frame_interval_s: float = 0.0,
-                 epipolar_step: int = 24, parent: QtCore.QObject | None = None) -> None:
+                 parent: QtCore.QObject | None = None) -> None:
         super().__init__(parent)
         self.spec = spec
         self._board = board
         self._options = options
         self._feed_factory = feed_factory or (lambda s: open_feed(s, hold=options.still_frames + 1))
         self._interval = min_frame_interval_s
-        self._epi_step = epipolar_step
         self._commands: queue.Queue = queue.Queue()
         self._lock = threading.Lock()
         self._latest: LiveUpdate | None = None
@@ -171,6 +159,11 @@ class CalibrationWorker(QtCore.QObject):
                     pass
 
     def _loop(self, feed) -> None:
+        if getattr(feed, "live", False) and not self._options.detect.fast_check:
+            # a live camera repeats every pose many times: reject board-less frames quickly
+            # (findChessboardCorners' fast check) to keep the preview fluid
+            self._options = replace(self._options,
+                                    detect=replace(self._options.detect, fast_check=True))
         session = CalibrationSession(self._board, self._options)
         mode = "capture"
         maps = None
@@ -254,7 +247,7 @@ class CalibrationWorker(QtCore.QObject):
         m1x, m1y, m2x, m2y = maps
         rl = cv2.remap(np.asarray(frame.left), m1x, m1y, cv2.INTER_LINEAR)
         rr = cv2.remap(np.asarray(frame.right), m2x, m2y, cv2.INTER_LINEAR)
-        pair = draw_epipolar_lines(np.hstack([rl, rr]), self._epi_step)
+        pair = np.hstack([rl, rr])
         pair.flags.writeable = False
         depth, note = None, ""
         if dl.found and dr.found:

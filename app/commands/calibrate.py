@@ -205,7 +205,11 @@ def run_wizard(args) -> int:
                          "--left/--right") from None
     from app.calibration import run_wizard_app
 
-    board = _board(args) if (args.board and args.square) else None
+    board = None
+    if args.board:  # the wizard lets the user change both later; 25 mm until then
+        from tracker.calibration import BoardSpec
+
+        board = BoardSpec.parse(args.board, args.square or 0.025, args.charuco, args.marker)
     return run_wizard_app(source_spec=args.wizard_source or getattr(args, "source", None),
                           board=board)
 

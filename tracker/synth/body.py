@@ -124,8 +124,8 @@ def pose_skeleton(p: dict[str, float], dims: BodyDims, cam_R: np.ndarray, camera
         th_a = H + lat * (0.026 * s) - f * (0.012 * s)
         th_b = th_a + unit(lat * 0.8 + f * 0.6) * (0.05 * s)
         prims.append(Prim(CAPSULE, "skin", f"{side}_hand", a=th_a, b=th_b, r=0.012 * s))
-        prims.append(Prim(ELLIPSOID, sleeve, f"{side}_shoulder", c=S + Rb @ np.array([0, -0.01 * s, 0]),
-                          R=Rb, radii=np.array([0.062, 0.06, 0.06]) * s))
+        prims.append(Prim(ELLIPSOID, sleeve, f"{side}_shoulder", c=S + Rb @ np.array([-sign * 0.01 * s, 0.0, 0]),
+                          R=Rb, radii=np.array([0.055, 0.052, 0.055]) * s))
     # trunk
     prims.append(Prim(CAPSULE, "shirt", "torso", a=S_l + Rb @ np.array([-0.03 * s, 0.015 * s, 0]),
                       b=S_r + Rb @ np.array([0.03 * s, 0.015 * s, 0]), r=0.06 * s))

@@ -84,7 +84,8 @@ class Prim:
 
 
 def sphere_bbox(c: np.ndarray, r: float, fx: float, fy: float, cx: float, cy: float,
-                width: int, height: int, near: float = 0.05) -> tuple[int, int, int, int] | None:
+                width: int, height: int, near: float = 0.05,
+                clip: bool = True) -> tuple[int, int, int, int] | None:
     """Conservative pixel box ``(u0, v0, u1, v1)`` (exclusive ends) of a sphere, clipped."""
     z = float(c[2])
     if z - r < near:
@@ -98,8 +99,14 @@ def sphere_bbox(c: np.ndarray, r: float, fx: float, fy: float, cx: float, cy: fl
     vs = [fy * y / zz + cy for y in ys for zz in (zmin, z + r)]
     u0, u1 = int(math.floor(min(us))) - 1, int(math.ceil(max(us))) + 2
     v0, v1 = int(math.floor(min(vs))) - 1, int(math.ceil(max(vs))) + 2
-    u0, v0 = max(u0, 0), max(v0, 0)
-    u1, v1 = min(u1, width), min(v1, height)
+    if not clip:
+        return u0, v0, u1, v1
+    return clip_box((u0, v0, u1, v1), width, height)
+
+
+def clip_box(b: tuple[int, int, int, int], width: int, height: int) -> tuple[int, int, int, int] | None:
+    u0, v0 = max(b[0], 0), max(b[1], 0)
+    u1, v1 = min(b[2], width), min(b[3], height)
     if u0 >= u1 or v0 >= v1:
         return None
     return u0, v0, u1, v1

@@ -15,7 +15,7 @@ import numpy as np
 from .appearance import Look
 from .camera import VirtualCamera
 from .geometry import (CAPSULE, ELLIPSOID, INF, Prim, capsule_normals, cast_capsule,
-                       cast_ellipsoid, ellipsoid_local, ellipsoid_normals, sphere_bbox)
+                       cast_ellipsoid, clip_box, ellipsoid_local, ellipsoid_normals, sphere_bbox)
 
 
 @dataclass(frozen=True)
@@ -100,13 +100,13 @@ def prim_bbox(cam: VirtualCamera, p: Prim) -> tuple[int, int, int, int] | None:
     args = (cam.fx, cam.fy, cam.ccx, cam.ccy, cam.cw, cam.ch)
     if p.kind == ELLIPSOID:
         return sphere_bbox(p.c, float(np.max(p.radii)), *args)
-    ba = sphere_bbox(p.a, p.r, *args)
-    bb = sphere_bbox(p.b, p.r, *args)
-    if ba is None:
-        return bb
-    if bb is None:
-        return ba
-    return min(ba[0], bb[0]), min(ba[1], bb[1]), max(ba[2], bb[2]), max(ba[3], bb[3])
+    ba = sphere_bbox(p.a, p.r, *args, clip=False)
+    bb = sphere_bbox(p.b, p.r, *args, clip=False)
+    if ba is None or bb is None:  # an end behind the camera: fall back to the bounding sphere
+        c, r = p.bounding_sphere()
+        return sphere_bbox(c, r, *args)
+    return clip_box((min(ba[0], bb[0]), min(ba[1], bb[1]), max(ba[2], bb[2]), max(ba[3], bb[3])),
+                    cam.cw, cam.ch)
 
 
 def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,

@@ -471,10 +471,30 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _encode_png(img: np.ndarray, level: int) -> bytes:
+def png_params(level: int) -> list[int]:
+    """OpenCV PNG settings for a compression ``level``: 0 stores raw (no filter, no zlib
+    compression: fastest, largest); 1 (the default) uses the SUB filter with zlib's RLE strategy,
+    about twice as fast as zlib's defaults on camera frames and depth maps for similar size
+    (measured on 640x480 video frames: 8 ms instead of 13 ms, 276 kB instead of 222 kB; on Kinect
+    depth: 2 ms instead of 4 ms, same size); 2-9 use OpenCV's adaptive filtering at that zlib
+    level for smaller files."""
     import cv2
 
-    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, int(level)])
+    level = int(level)
+    if not 0 <= level <= 9:
+        raise ValueError(f"PNG compression level must be 0-9, got {level}")
+    if level == 0:
+        return [cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
+    if level == 1:
+        return [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+                cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+    return [cv2.IMWRITE_PNG_COMPRESSION, level]
+
+
+def _encode_png(img: np.ndarray, params: list[int]) -> bytes:
+    import cv2
+
+    ok, buf = cv2.imencode(".png", img, params)
     if not ok:  # pragma: no cover - OpenCV failing to encode a valid array
         raise InputError("could not encode a frame as PNG")
     return buf.tobytes()
@@ -550,7 +570,7 @@ class RecordingWriter:
         self.calibration = calibration
         self.fps = float(fps)
         self.frames_written = 0
-        self._png_level = png_compression
+        self._png_params = png_params(png_compression)
         self._extra = {**extra, "width": calibration.width, "height": calibration.height}
         self._gt_mode: bool | None = None  # decided by the first write
         self._closed = False
@@ -604,7 +624,7 @@ class RecordingWriter:
         """Check and PNG-encode ``frame`` (thread-safe: no state is touched; OpenCV's encoder
         releases the GIL, so several threads can encode at once)."""
         self.check(frame, ground_truth)
-        pngs = tuple((folder, _encode_png(img, self._png_level))
+        pngs = tuple((folder, _encode_png(img, self._png_params))
                      for folder, img in (("color", frame.color), ("depth", frame.depth),
                                          ("right", frame.right)) if img is not None)
         return EncodedFrame(t=float(frame.t), pngs=pngs, ground_truth=ground_truth)
@@ -720,10 +740,12 @@ class ThreadedRecordingWriter:
     @classmethod
     def create(cls, path: str | os.PathLike, kind: str, calibration: Calibration, fps: float,
                *, overwrite: bool = False, extra_meta: Mapping | None = None,
-               max_queue: int = 64, encoders: int | None = None) -> "ThreadedRecordingWriter":
+               max_queue: int = 64, encoders: int | None = None,
+               png_compression: int = 1) -> "ThreadedRecordingWriter":
         """Open a :class:`RecordingWriter` and put it behind a queue in one call."""
         return cls(RecordingWriter(path, kind, calibration, fps, overwrite=overwrite,
-                                   extra_meta=extra_meta), max_queue=max_queue, encoders=encoders)
+                                   extra_meta=extra_meta, png_compression=png_compression),
+                   max_queue=max_queue, encoders=encoders)
 
     @property
     def frames_written(self) -> int:

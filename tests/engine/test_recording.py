@@ -88,6 +88,20 @@ def test_round_trip_every_kind_with_ground_truth_and_gestures(tmp_path, kind, rn
         assert r.calibration.depth_scale == 0.001
 
 
+@pytest.mark.parametrize("level", [0, 1, 6])
+def test_every_png_compression_level_is_lossless(tmp_path, rng, level):
+    frames = [make_frame("rgbd", i, rng) for i in range(2)]
+    with ThreadedRecordingWriter.create(tmp_path / "rec", "rgbd", calib("rgbd"), 30.0,
+                                        png_compression=level) as tw:
+        for f in frames:
+            tw.submit(f)
+    for a, b in zip(RecordingReader(tmp_path / "rec"), frames):
+        np.testing.assert_array_equal(a.color, b.color)
+        np.testing.assert_array_equal(a.depth, b.depth)
+    with pytest.raises(ValueError, match="0-9"):
+        RecordingWriter(tmp_path / "other", "mono", calib("mono"), 30.0, png_compression=10)
+
+
 def test_recording_without_labels_has_none(tmp_path, rng):
     write_recording(tmp_path / "rec", "mono", 2, rng)
     r = RecordingReader(tmp_path / "rec")

@@ -39,8 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="frames the writer thread may fall behind before capture waits "
                         "(default 64)")
     p.add_argument("--png-compression", type=int, default=1, choices=range(10), metavar="0-9",
-                   help="PNG compression level: 0 writes fastest but the largest files, 9 the "
-                        "smallest and slowest (default 1)")
+                   help="PNG compression: 0 stores raw (fastest, largest), 1 is fast with "
+                        "moderate compression (default), 2-9 compress harder and slower")
     p.add_argument("--no-labels", action="store_true",
                    help="do not copy the source's ground truth and gesture labels (synthetic "
                         "scenes and labelled recordings have them)")

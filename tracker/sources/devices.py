@@ -109,6 +109,9 @@ class OpenCVDevice:
             raise DeviceError(f"{self.name}: cannot open the camera (is it plugged in and not in "
                               f"use by another program?); run 'bodydesk sources' to list the "
                               f"cameras")
+        # keep the driver's queue short: frames are stamped when grabbed, so a stale queued frame
+        # would carry a wrong time (and add latency); ignored where unsupported
+        self._cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)
         if width:
             self._cap.set(cv2.CAP_PROP_FRAME_WIDTH, int(width))
         if height:

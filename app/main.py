@@ -14,6 +14,9 @@ from pathlib import Path
 
 log = logging.getLogger("bodydesk.gui")
 
+#: Python's thread switch interval while the window runs (the default is 5 ms).
+GIL_SWITCH_INTERVAL_S = 0.001
+
 
 def configure_pyqtgraph() -> None:
     """Global pyqtgraph settings, set once before any widget exists."""
@@ -80,6 +83,9 @@ def run(args) -> int:
         raise InputError("--quit-after must be a positive number of seconds")
     if screenshot is not None and quit_after is None:
         quit_after = 5.0
+    # the engine threads hold the GIL in many short numpy steps; a short switch interval keeps
+    # the GUI thread's many small Python calls (painting) from waiting 5 ms for each
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     log_file = setup_logging()
     log.info("bodydesk window starting (source %s); details of any problem go to %s",
              getattr(args, "source", None) or "auto", log_file)

@@ -19,6 +19,8 @@ from PySide6 import QtCore, QtWidgets
 
 #: Words that put a field in the panel's "main" group at the top (particle counts, noise, thresholds).
 PROMINENT = ("particle", "noise", "threshold", "margin", "sigma", "bins")
+#: Width of a number editor (pixels).
+EDITOR_WIDTH = 84
 #: How long after the last edit the new options are sent (ms).
 DEBOUNCE_MS = 250
 
@@ -139,7 +141,7 @@ class SettingsPanel(QtWidgets.QWidget):
     @staticmethod
     def _new_form(box: QtWidgets.QWidget) -> QtWidgets.QFormLayout:
         form = QtWidgets.QFormLayout(box)
-        form.setRowWrapPolicy(QtWidgets.QFormLayout.RowWrapPolicy.WrapLongRows)
+        form.setRowWrapPolicy(QtWidgets.QFormLayout.RowWrapPolicy.DontWrapRows)
         form.setFieldGrowthPolicy(QtWidgets.QFormLayout.FieldGrowthPolicy.FieldsStayAtSizeHint)
         form.setLabelAlignment(QtCore.Qt.AlignmentFlag.AlignLeft)
         return form
@@ -185,6 +187,7 @@ class SettingsPanel(QtWidgets.QWidget):
             w.setRange(-1_000_000, 1_000_000)
             w.setValue(value)
             w.setKeyboardTracking(False)
+            w.setMaximumWidth(EDITOR_WIDTH)
             w.valueChanged.connect(lambda v, p=path: self._edited(p, int(v)))
             return w
         if isinstance(value, float) and math.isfinite(value):
@@ -196,6 +199,7 @@ class SettingsPanel(QtWidgets.QWidget):
             w.setSingleStep(10 ** math.floor(math.log10(mag)) / 2 if value else 0.1)
             w.setValue(value)
             w.setKeyboardTracking(False)
+            w.setMaximumWidth(EDITOR_WIDTH)
             w.valueChanged.connect(lambda v, p=path: self._edited(p, float(v)))
             return w
         return None

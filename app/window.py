@@ -601,7 +601,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.resize(1560, 960)
 
     def _default_layout(self) -> None:
-        self.resizeDocks([self.settings_dock], [300], QtCore.Qt.Orientation.Horizontal)
+        self.resizeDocks([self.settings_dock], [330], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.plots_dock], [230], QtCore.Qt.Orientation.Vertical)
         self.resizeDocks([self.plots_dock, self.log_dock], [820, 380],
                          QtCore.Qt.Orientation.Horizontal)

@@ -5,7 +5,9 @@ threads (a QThread left running at interpreter teardown aborts the process; Pyth
 always be joined or abandoned as daemons):
 
 - the **capture** thread opens the source, reads frames, hands each to the recording writer when
-  one is active (so nothing captured is lost) and puts it into a newest-wins slot of size 1;
+  one is active (so nothing captured is lost) and puts it into a newest-wins slot of size 1
+  (a live camera's frames are dropped when the engine falls behind; a recording, video or
+  synthetic scene waits for the engine instead, so the tracker sees every frame);
 - the **engine** thread takes the newest frame, runs ``Tracker.process`` on it and emits an
   immutable :class:`Update`.
 
@@ -94,6 +96,13 @@ class LatestSlot:
             self._item, self._full = item, True
             self._cv.notify()
 
+    def wait_taken(self, timeout: float) -> bool:
+        """Wait until the item put last was taken; True when the slot is empty."""
+        with self._cv:
+            if self._full:
+                self._cv.wait(timeout)
+            return not self._full
+
     def get(self, timeout: float) -> Any:
         """The newest item, or ``None`` after ``timeout`` seconds without one."""
         with self._cv:
@@ -102,6 +111,7 @@ class LatestSlot:
             if not self._full:
                 return None
             item, self._item, self._full = self._item, None, False
+            self._cv.notify_all()
             return item
 
 
@@ -483,10 +493,13 @@ class Worker(QtCore.QObject):
                         recorder = None
                         self._t_recording.emit(None)
                 self._recorded = recorded if recorder is not None else 0
+                if not live:
+                    # recordings, videos, scenes: every frame reaches the engine (the tracker
+                    # needs consecutive frames); playback slows down instead of skipping
+                    while not self._stop.is_set() and not self._frames.wait_taken(0.05):
+                        pass
                 self._frames.put(Captured(frame, self._last_frame_t, position if seekable else None))
                 position += 1
-                if not live and paused:
-                    continue
         finally:
             if recorder is not None:
                 self._close_recorder(recorder)

@@ -24,7 +24,12 @@ def run(script: Script, noise: float = 0.005, seed: int = 7, options=None, setup
 
 
 def names(events):
-    return [(e.name, e.hand) for e in events]
+    """The events other than "engage" (which every engaged script starts with)."""
+    return [(e.name, e.hand) for e in events if e.name != "engage"]
+
+
+def actions(events):
+    return [e for e in events if e.name != "engage"]
 
 
 @pytest.mark.parametrize("hand", ["left", "right"])
@@ -35,7 +40,8 @@ def test_each_stroke_fires_once_with_its_hand(name, dist, hand):
     s = Script().engage(hand).stroke(name, hand, dist)
     events, rec = run(s)
     assert names(events) == [(name, hand)]
-    e = events[0]
+    assert [(e.name, e.hand) for e in events][0] == ("engage", hand)  # engaging is reported
+    e = actions(events)[0]
     label = s.labels[0]
     assert label.start <= e.frame_index <= label.end + 5  # within 150 ms of the end
     assert e.params["distance"] >= (0.3 if name.startswith("swipe") else 0.2)
@@ -63,7 +69,7 @@ def test_stroke_near_misses_fire_nothing(what):
         s.stroke("push", "right", 0.15, duration=0.2)
     events, rec = run(s)
     assert rec.engaged
-    assert events == []
+    assert names(events) == []
 
 
 def test_reaching_for_a_cup_while_not_engaged_fires_nothing():
@@ -75,13 +81,13 @@ def test_reaching_for_a_cup_while_not_engaged_fires_nothing():
     s.shift(0.4, left=[0.0, -0.35, 0]).shift(0.4, left=[0, 0.35, 0]).hold(1.0)
     events, rec = run(s)
     assert not rec.engaged
-    assert events == []
+    assert names(events) == []
 
 
 def test_gestures_before_engaging_do_not_fire_and_do_not_leak_later():
     s = Script().stroke("swipe_left", "right", 0.36).engage("right").hold(1.0)
     events, rec = run(s)
-    assert rec.engaged and events == []
+    assert rec.engaged and names(events) == []
 
 
 def test_the_way_back_after_a_swipe_is_not_a_swipe():
@@ -112,7 +118,7 @@ def test_wave_fires_once(hand):
 def test_a_tiny_wave_is_not_a_wave():
     s = Script().engage("right").wave("right", amplitude=0.035, swings=6)
     events, _ = run(s, noise=0.003)
-    assert events == []
+    assert names(events) == []
 
 
 @pytest.mark.parametrize("name", ["spread", "pinch", "clap"])
@@ -120,8 +126,17 @@ def test_two_hand_gestures(name):
     s = Script().engage("right").two_hands(name, change=0.36)
     events, _ = run(s)
     assert names(events) == [(name, "both")]
-    e = events[0]
-    assert s.labels[0].start <= e.frame_index <= s.labels[0].end + 5
+    e = actions(events)[0]
+    late = 5 if name == "clap" else 20  # spread/pinch wait 0.35 s for a faster opposite
+    assert s.labels[0].start <= e.frame_index <= s.labels[0].end + late
+
+
+@pytest.mark.parametrize("name", ["spread", "pinch", "clap"])
+def test_a_quick_preparation_is_not_a_gesture(name):
+    """Hands brought into place in 0.9 s (as the studio does), then the real, faster gesture."""
+    s = Script().engage("right").two_hands(name, change=0.45, duration=0.4, prep=0.9)
+    events, _ = run(s)
+    assert names(events) == [(name, "both")]
 
 
 def test_one_hand_swipe_is_not_a_spread():
@@ -134,7 +149,7 @@ def test_one_hand_swipe_is_not_a_spread():
 def test_small_two_hand_change_is_not_a_pinch():
     s = Script().engage("right").two_hands("pinch", change=0.18)
     events, _ = run(s)
-    assert events == []
+    assert names(events) == []
 
 
 def test_disengage_when_the_hands_drop_and_when_the_person_leaves():
@@ -148,16 +163,16 @@ def test_disengage_when_the_hands_drop_and_when_the_person_leaves():
     # after dropping, a swipe at the side fires nothing
     s.shift(0.4, right=[0.36, 0, 0]).hold(1.0)
     events, _ = run(s)
-    assert events == []
+    assert names(events) == []
 
 
 def test_lock_toggle_blocks_everything():
     s = Script().engage("right").stroke("swipe_left", "right", 0.36)
     events, rec = run(s, setup=lambda r: r.set_locked(True))
-    assert events == [] and rec.engagement.locked and not rec.engaged
+    assert events == [] and rec.engagement.locked and not rec.engaged  # not even "engage"
     events, rec = run(s, options=GestureOptions(engage_mode="always"),
                       setup=lambda r: r.toggle_lock())
-    assert events == []
+    assert names(events) == []
 
 
 def test_engage_mode_always_and_raise_hand():
@@ -176,7 +191,7 @@ def test_disabled_and_sensitivity():
     assert names(events) == [("swipe_left", "right")]
     s = Script().engage("right").stroke("swipe_left", "right", 0.36)
     events, _ = run(s, options=GestureOptions(disabled=frozenset({"swipe_left"})))
-    assert events == []
+    assert names(events) == []
 
 
 def test_tracking_glitch_and_missing_joints_fire_nothing():
@@ -193,7 +208,7 @@ def test_tracking_glitch_and_missing_joints_fire_nothing():
         if 90 <= i < 92:
             j["torso"] = None
         events += rec.process_sample(BodySample(smp.frame_index, smp.t, True, j))
-    assert events == [] and rec.engaged
+    assert names(events) == [] and rec.engaged
 
 
 def _result(s: BodySample, conf: float, status=Status.TRACKING) -> TrackResult:
@@ -207,7 +222,7 @@ def test_track_results_use_xyz_and_ignore_low_confidence():
     samples = s.samples(0.004, np.random.default_rng(2))
     rec = GestureRecognizer()
     ev = [e for smp in samples for e in rec.process(_result(smp, 0.9))]
-    assert names(ev) == [("swipe_left", "right")]
+    assert [(e.name, e.hand) for e in ev] == [("engage", "right"), ("swipe_left", "right")]
     rec = GestureRecognizer()
     ev = [e for smp in samples for e in rec.process(_result(smp, 0.1))]
     assert ev == [] and not rec.engaged
@@ -247,16 +262,16 @@ def test_pointer_held_still_has_low_jitter_and_maps_the_users_right_to_screen_ri
 def test_dwell_click_and_push_click():
     s = _pointer_script(1.6)
     events, rec = run(s, noise=0.002, setup=lambda r: r.set_pointer_mode(True))
-    assert [e.name for e in events] == ["dwell_click"]
-    assert 0.3 < events[0].params["x"] < 0.7
+    assert [e.name for e in actions(events)] == ["dwell_click"]
+    assert 0.3 < actions(events)[0].params["x"] < 0.7
     s = _pointer_script(0.5)
     s.shift(0.2, right=[0, 0, -0.12]).hold(0.3)
     events, _ = run(s, noise=0.002, options=GestureOptions(dwell_s=5.0),
                     setup=lambda r: r.set_pointer_mode(True))
-    assert [e.name for e in events] == ["push_click"]
+    assert [e.name for e in actions(events)] == ["push_click"]
     # with the pointer off, neither fires
     events, _ = run(s, noise=0.002)
-    assert [e.name for e in events] == []
+    assert [e.name for e in actions(events)] == []
 
 
 def test_options_are_validated():

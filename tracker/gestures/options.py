@@ -24,8 +24,11 @@ HAND_GESTURES: tuple[str, ...] = STROKES + ("raise_hand", "wave")
 TWO_HAND_GESTURES: tuple[str, ...] = ("spread", "pinch", "clap")
 #: Events of the continuous pointer (only while pointer mode is on).
 POINTER_EVENTS: tuple[str, ...] = ("dwell_click", "push_click")
+#: The user engaged (the engage pose or gesture was recognised); disengaging is a state change
+#: reported by :attr:`GestureRecognizer.transitions`, not an event.
+ENGAGE_EVENTS: tuple[str, ...] = ("engage",)
 #: Every event name a profile may bind.
-GESTURE_NAMES: tuple[str, ...] = HAND_GESTURES + TWO_HAND_GESTURES + POINTER_EVENTS
+GESTURE_NAMES: tuple[str, ...] = HAND_GESTURES + TWO_HAND_GESTURES + POINTER_EVENTS + ENGAGE_EVENTS
 
 ENGAGE_MODES: tuple[str, ...] = ("pose", "raise_hand", "wave", "always")
 HANDS: tuple[str, ...] = ("left", "right")
@@ -85,6 +88,8 @@ class GestureOptions:
     two_hand_min_share: float = 0.25  # each hand contributes at least this share of the change
     two_hand_off_axis: float = 1.0  # each hand's motion across the hands' line / along it
     two_hand_min_height: float = -0.10  # both hands no lower than this below the torso's centre
+    two_hand_pair_s: float = 0.5  # a settled spread/pinch waits this long for its opposite
+    two_hand_prep_ratio: float = 1.3  # an opposite this much faster: the first was preparation
     clap_distance: float = 0.12
     clap_from: float = 0.30
     clap_max_s: float = 0.5
@@ -95,6 +100,8 @@ class GestureOptions:
     engage_hold_s: float = 0.5  # ... for this long
     engage_min_height: float = -0.05  # and no lower than this below the torso's centre
     engage_max_speed: float = 0.6  # and roughly still (m/s over the hold)
+    engage_max_lateral: float = 0.20  # and within this of the own shoulder, sideways
+    engage_max_height: float = 0.0  # and not above the shoulder line
     disengage_drop_s: float = 1.0  # both hands below the torso's centre this long
     person_lost_s: float = 0.3
 
@@ -127,7 +134,7 @@ class GestureOptions:
                 continue
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"gesture options: {f.name} must be a finite number, got {v!r}")
-            if f.name not in ("engage_min_height", "two_hand_min_height") and v < 0:
+            if f.name not in ("engage_min_height", "two_hand_min_height", "engage_max_height") and v < 0:
                 raise ConfigError(f"gesture options: {f.name} must not be negative, got {v!r}")
         for name in ("stroke_max_s", "settle_window_s", "raise_hold_s", "wave_window_s",
                      "two_hand_max_s", "clap_max_s", "engage_hold_s", "swipe_distance",

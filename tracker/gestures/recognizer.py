@@ -181,7 +181,8 @@ class GestureRecognizer:
         self._hands = {h: _Hand(h, OneEuroFilter(self.options.smoothing)) for h in HANDS}
         self._pair: deque = deque()  # (t, left xyz, right xyz)
         self._two_busy = False
-        self._two_pending: tuple[str, float, float, float, int, dict] | None = None
+        self._two_pending: dict | None = None  # a settled spread/pinch waiting for its pair
+        self._two_cur: dict | None = None  # the two-hand motion in progress
         self._two_last: str | None = None
         self._two_last_t = -np.inf
         self._engaged = self.options.engage_mode == "always"
@@ -198,6 +199,7 @@ class GestureRecognizer:
         self._click_armed = True
         self._cursor_hist: deque = deque()  # (t, x, y)
         self.transitions: list[str] = []  # engagement changes during the last process() call
+        self._engage_hand: str | None = None
 
     # ------------------------------------------------------------------ control (engine thread)
     def set_options(self, options: GestureOptions) -> None:
@@ -259,7 +261,7 @@ class GestureRecognizer:
                 for h in self._hands.values():
                     h.clear()
                 self._pair.clear()
-                self._two_busy, self._two_pending = False, None
+                self._two_busy, self._two_pending, self._two_cur = False, None, None
                 if self._engaged and o.engage_mode != "always":
                     self._set_engaged(False, "disengaged: the person left the view")
             return ()
@@ -273,14 +275,17 @@ class GestureRecognizer:
         for name in HANDS:
             candidates += [(e, False) for e in self._hand_gestures(self._hands[name], s, head)]
         candidates += [(e, False) for e in self._two_hand_gestures(s)]
+        self._engage_hand = None
         self._update_engagement(s, torso, candidates)
+        if self._engage_hand is not None:
+            candidates.append((self._event(s, "engage", self._engage_hand, 1.0), True))
         candidates += [(e, False) for e in self._update_pointer(s)]
 
         out = []
         for e, _ in candidates:
             if not self._engaged or not o.enabled(e.name):
                 continue
-            if e.name == o.engage_mode:  # the engage gesture itself is not an action
+            if e.name == o.engage_mode:  # the engage gesture itself is reported as "engage"
                 continue
             out.append(e)
         return tuple(out)
@@ -443,6 +448,10 @@ class GestureRecognizer:
             self._pair.popleft()
 
     def _two_hand_gestures(self, s: BodySample) -> list[GestureEvent]:
+        """Spread and pinch are decided when the hands settle, then held for
+        ``two_hand_pair_s``: an opposite motion starting in that time that is clearly faster
+        means the first was only the preparation (hands moved into place); a slower one is the
+        way back. Claps fire at once."""
         o = self.options
         if not self._pair or self._pair[-1][0] != s.t:
             return []
@@ -451,29 +460,44 @@ class GestureRecognizer:
         Lp = np.array([p[1] for p in self._pair])
         Rp = np.array([p[2] for p in self._pair])
         d = np.linalg.norm(Lp - Rp, axis=1)
+        out += self._two_hand_motion(s, times, Lp, Rp, d)
+        pend = self._two_pending
+        if pend is not None and s.t - pend["settled"] >= o.two_hand_pair_s:
+            # unless an opposite motion is under way right now (it is decided when it crosses)
+            k = max(0, len(d) - 3)
+            rate = (d[-1] - d[k]) / max(float(times[-1] - times[k]), 1e-3)
+            opposite = -rate if pend["name"] == "spread" else rate
+            if not (opposite > pend["speed"] and s.t - pend["settled"] < 2 * o.two_hand_pair_s):
+                out.append(self._fire_two(s, pend))
+        return out
+
+    def _two_hand_motion(self, s: BodySample, times, Lp, Rp, d) -> list[GestureEvent]:
+        o = self.options
+        out: list[GestureEvent] = []
         if self._two_busy:
-            done = settled(times, d[:, None], o.settle_window_s, o.settle_distance)
-            pend = self._two_pending
-            if pend is not None and (done or s.t - pend[3] >= o.pending_max_s):
-                self._two_pending = None
-                name, change, dur, _, _, params = pend
-                out.append(self._event(s, name, "both", change * o.gain(name) /
-                                       o.spread_distance, **params))
-            if done:
+            cur = self._two_cur
+            if cur is not None and cur["name"] == "pinch" and not cur["suppressed"]:
+                ev = self._clap(s, times, Lp, Rp, d)
+                if ev is not None:
+                    self._two_cur = None
+                    out.append(ev)
+            if settled(times, d[:, None], o.settle_window_s, o.settle_distance):
                 self._two_busy = False
                 self._two_last_t = s.t
+                cur = self._two_cur
+                self._two_cur = None
+                if cur is not None and not cur["suppressed"]:
+                    cur["settled"] = s.t
+                    self._two_pending = cur
                 keep = self._pair[-1]
                 self._pair.clear()
                 self._pair.append(keep)
-            elif self._two_pending is not None:
-                ev = self._clap(s, times, Lp, Rp, d)
-                if ev is not None:
-                    self._two_pending = None
-                    out.append(ev)
             return out
         ev = self._clap(s, times, Lp, Rp, d)
         if ev is not None:
-            self._start_two("clap")
+            if self._two_pending is not None:
+                out.append(self._fire_two(s, self._two_pending))
+            self._start_two(None)
             out.append(ev)
             return out
         first = int(np.searchsorted(times, s.t - o.two_hand_max_s, side="left"))
@@ -505,21 +529,36 @@ class GestureRecognizer:
             if not np.any(ok):
                 continue
             k = int(np.argmax(np.where(ok, c, -np.inf)))
+            seg_t, seg_d = times[first + k:], d[first + k:]
+            speed = float(np.max(np.abs(np.diff(seg_d)) / np.maximum(np.diff(seg_t), 1e-3)))
             dur = float(s.t - times[first + k])
-            params = {"distance_from": float(d[first + k]), "distance_to": float(d[-1]),
-                      "change": float(c[k]), "duration": dur}
-            returning = (self._two_last == _OPPOSITE[name]
-                         or (name == "spread" and self._two_last == "clap")) and (
-                times[first + k] - self._two_last_t < o.return_window_s)
-            self._start_two(None if returning else name)
-            if returning:
-                return out
-            if name == "pinch":
-                self._two_pending = (name, float(c[k]), dur, s.t, s.frame_index, params)
+            cur = {"name": name, "ratio": float(c[k]) / thr, "speed": speed, "suppressed": False,
+                   "params": {"distance_from": float(d[first + k]), "distance_to": float(d[-1]),
+                              "change": float(c[k]), "duration": dur, "speed": speed}}
+            pend = self._two_pending
+            if pend is not None and pend["name"] == _OPPOSITE[name]:
+                if speed > o.two_hand_prep_ratio * pend["speed"]:
+                    self._two_pending = None  # that was the preparation of this one
+                else:
+                    out.append(self._fire_two(s, pend))
+                    cur["suppressed"] = True  # the way back
             else:
-                out.append(self._event(s, name, "both", float(c[k]) / thr, **params))
+                if pend is not None:
+                    out.append(self._fire_two(s, pend))
+                returning = (self._two_last == _OPPOSITE[name]
+                             or (name == "spread" and self._two_last == "clap")) and (
+                    times[first + k] - self._two_last_t < o.return_window_s)
+                cur["suppressed"] = bool(returning)
+            self._two_cur = cur
+            self._start_two(None)
             return out
         return out
+
+    def _fire_two(self, s: BodySample, pend: dict) -> GestureEvent:
+        self._two_pending = None
+        self._two_last = pend["name"]
+        self._two_last_t = pend.get("settled", s.t)
+        return self._event(s, pend["name"], "both", pend["ratio"], **pend["params"])
 
     def _start_two(self, name: str | None) -> None:
         self._two_busy = True
@@ -541,6 +580,8 @@ class GestureRecognizer:
         if not np.any(start >= frm):
             return None
         k = first + int(np.argmax(start))
+        if self._two_busy and self._two_cur is None:
+            return None
         u = (Lp[k] - Rp[k]) / max(float(d[k]), 1e-6)
         mL = -float(np.dot(Lp[-1] - Lp[k], u))
         mR = float(np.dot(Rp[-1] - Rp[k], u))
@@ -552,9 +593,11 @@ class GestureRecognizer:
                            distance_to=float(d[-1]), duration=float(s.t - times[k]))
 
     # ------------------------------------------------------------------ engagement
-    def _set_engaged(self, engaged: bool, reason: str) -> None:
+    def _set_engaged(self, engaged: bool, reason: str, hand: str | None = None) -> None:
         if engaged != self._engaged:
             self.transitions.append("engaged" if engaged else "disengaged")
+            if engaged and hand is not None:
+                self._engage_hand = hand
         self._engaged, self._reason = engaged, reason
 
     def _update_engagement(self, s: BodySample, torso: np.ndarray,
@@ -576,20 +619,27 @@ class GestureRecognizer:
                         h.forward_since = None
                         continue
                     rel = to_user(p - torso)
+                    sh = s.get(f"{h.name}_shoulder")
+                    in_band = True  # in front of the chest: near the own shoulder, not above it
+                    if sh is not None:
+                        rs = to_user(p - sh)
+                        in_band = (abs(float(rs[0])) <= o.engage_max_lateral
+                                   and float(rs[1]) <= o.engage_max_height)
                     times, pos = h.arrays()
                     recent = times >= s.t - min(0.2, o.engage_hold_s)
                     speed = (float(np.linalg.norm(pos[recent][-1] - pos[recent][0])) /
                              max(float(times[recent][-1] - times[recent][0]), 1e-3)
                              if recent.sum() >= 2 else 0.0)
                     if rel[2] >= o.engage_forward and rel[1] >= o.engage_min_height and (
-                            speed <= o.engage_max_speed):
+                            speed <= o.engage_max_speed) and in_band:
                         if h.forward_since is None:
                             h.forward_since = s.t
                         held = s.t - h.forward_since
                         best = max(best, held / o.engage_hold_s)
                         if held >= o.engage_hold_s:
                             self._set_engaged(True, f"engaged: {h.name} hand held in front of "
-                                                    f"the chest for {o.engage_hold_s:g} s")
+                                                    f"the chest for {o.engage_hold_s:g} s",
+                                              h.name)
                     else:
                         h.forward_since = None
                 self._progress = min(best, 1.0)
@@ -597,7 +647,7 @@ class GestureRecognizer:
                 for e, _ in candidates:
                     if e.name == o.engage_mode:
                         self._set_engaged(True, f"engaged: {e.name.replace('_', ' ')} "
-                                                f"({e.hand} hand)")
+                                                f"({e.hand} hand)", e.hand)
             if self._engaged:
                 for h in self._hands.values():
                     h.low_since = None

@@ -142,13 +142,13 @@ class Script:
         return self.hold(rest)
 
     def two_hands(self, name: str, change: float = 0.35, duration: float = 0.5,
-                  rest: float = 1.2) -> "Script":
+                  rest: float = 1.2, prep: float = 2.0) -> "Script":
         """spread / pinch / clap with both hands in front of the chest."""
         c = (self.body.front("left") + self.body.front("right")) / 2 + np.array([0, 0, -0.05])
         gap = {"spread": 0.15, "pinch": 0.15 + change, "clap": 0.45}[name]
         end = {"spread": 0.15 + change, "pinch": 0.15, "clap": 0.04}[name]
-        self.move(1.2, left=c + [gap / 2, 0, 0], right=c - [gap / 2, 0, 0])
-        self.hold(0.6)
+        self.move(prep, left=c + [gap / 2, 0, 0], right=c - [gap / 2, 0, 0])
+        self.hold(0.2 if prep < 1.5 else 0.6)
         t0 = self.t
         self.move(duration if name != "clap" else 0.3, left=c + [end / 2, 0, 0],
                   right=c - [end / 2, 0, 0])

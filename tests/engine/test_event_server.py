@@ -1,0 +1,118 @@
+"""The event stream on loopback: token (header or hello), oversized and malformed messages,
+events and pose delivered. Every wait is bounded."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.sync.client import connect
+
+from tracker.errors import ConfigError
+from tracker.gestures.server import CLOSE_AUTH, CLOSE_MALFORMED, EventServer, load_or_create_token
+
+TOKEN = "test-token-0123456789abcdef"
+
+
+@pytest.fixture
+def server():
+    s = EventServer(TOKEN, port=0).start()
+    yield s
+    s.stop()
+    assert not s._thread.is_alive()
+
+
+def _wait_clients(server, n, timeout=5.0):
+    end = time.monotonic() + timeout
+    while len(server.clients) < n and time.monotonic() < end:
+        time.sleep(0.01)
+    assert len(server.clients) == n
+
+
+def _recv(ws, timeout=5.0):
+    return json.loads(ws.recv(timeout=timeout))
+
+
+def test_binds_to_loopback_only(server):
+    assert server.url.startswith("ws://127.0.0.1:") and server.port > 0
+
+
+def test_events_reach_a_client_with_the_header_token(server):
+    with connect(server.url, additional_headers={"Authorization": f"Bearer {TOKEN}"},
+                 open_timeout=5) as ws:
+        assert _recv(ws) == {"type": "welcome", "schema": 1, "server": "bodydesk", "pose": False}
+        _wait_clients(server, 1)
+        server.broadcast({"type": "frame", "frame": 1})  # pose: not asked for
+        server.broadcast({"type": "gesture", "frame": 3, "name": "swipe_left", "hand": "right"})
+        assert _recv(ws)["name"] == "swipe_left"
+        ws.send(json.dumps({"type": "subscribe", "pose": True}))
+        ws.send(json.dumps({"type": "ping"}))
+        assert _recv(ws) == {"type": "pong"}
+        server.broadcast({"type": "frame", "frame": 4})
+        assert _recv(ws) == {"type": "frame", "frame": 4}
+
+
+def test_hello_message_authenticates_and_asks_for_pose(server):
+    with connect(server.url, open_timeout=5) as ws:
+        ws.send(json.dumps({"type": "hello", "token": TOKEN, "pose": True}))
+        assert _recv(ws)["pose"] is True
+        _wait_clients(server, 1)
+        server.broadcast({"type": "frame", "frame": 9})
+        assert _recv(ws)["frame"] == 9
+
+
+def test_wrong_token_is_rejected(server):
+    with pytest.raises(InvalidStatus) as ei:
+        with connect(server.url, additional_headers={"Authorization": "Bearer nope"},
+                     open_timeout=5):
+            pass
+    assert ei.value.response.status_code == 401
+    with connect(server.url, open_timeout=5) as ws:
+        ws.send(json.dumps({"type": "hello", "token": "wrong-token-wrong-token"}))
+        with pytest.raises(ConnectionClosed) as ci:
+            ws.recv(timeout=5)
+        assert ci.value.rcvd.code == CLOSE_AUTH
+    assert len(server.clients) == 0
+
+
+def test_no_token_times_out():
+    s = EventServer(TOKEN, port=0, auth_timeout_s=0.3).start()
+    try:
+        with connect(s.url, open_timeout=5) as ws:
+            with pytest.raises(ConnectionClosed) as ci:
+                ws.recv(timeout=5)
+            assert ci.value.rcvd.code == CLOSE_AUTH
+    finally:
+        s.stop()
+
+
+def test_oversized_and_malformed_messages_close_the_connection(server):
+    with connect(server.url, additional_headers={"Authorization": f"Bearer {TOKEN}"},
+                 open_timeout=5) as ws:
+        _recv(ws)
+        ws.send("x" * 10000)
+        with pytest.raises(ConnectionClosed) as ci:
+            for _ in range(3):
+                ws.recv(timeout=5)
+        assert ci.value.rcvd.code == 1009
+    with connect(server.url, additional_headers={"Authorization": f"Bearer {TOKEN}"},
+                 open_timeout=5) as ws:
+        _recv(ws)
+        ws.send("{not json")
+        assert _recv(ws)["type"] == "error"
+        with pytest.raises(ConnectionClosed) as ci:
+            ws.recv(timeout=5)
+        assert ci.value.rcvd.code == CLOSE_MALFORMED
+
+
+def test_tokens(tmp_path, monkeypatch):
+    monkeypatch.delenv("BODYDESK_SERVER_TOKEN", raising=False)
+    p = tmp_path / "tok"
+    t = load_or_create_token(p)
+    assert len(t) >= 16 and load_or_create_token(p) == t and (p.stat().st_mode & 0o777) == 0o600
+    monkeypatch.setenv("BODYDESK_SERVER_TOKEN", "from-the-environment-123")
+    assert load_or_create_token(p) == "from-the-environment-123"
+    with pytest.raises(ConfigError):
+        EventServer("short")

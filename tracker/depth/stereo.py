@@ -66,10 +66,11 @@ class StereoOptions:
     pre_filter_cap: int = 31
     texture_threshold: int = 10  # BM only
     pad_left: bool = True  # pad the left border so that it gets disparities too
-    refine_window: int = 5  # sub-pixel refinement (1D Lucas-Kanade) window, px; 0 disables
+    refine_window: int = 9  # sub-pixel refinement (1D Lucas-Kanade) window, px; 0 disables
     refine_sigma: float = 0.8  # Gaussian pre-smoothing for the refinement, px
     refine_max_step: float = 0.75  # a refinement step larger than this (px) is not applied
     refine_min_texture: float = 0.0  # mean squared x-gradient (grey levels^2/px^2) needed to refine
+    refine_max_spread: float = 2.0  # px; no refinement where the window spans a depth edge
     alpha: float = 0.0  # stereoRectify's free scaling (0 = only valid pixels, 1 = all pixels)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
 
@@ -112,8 +113,10 @@ class StereoOptions:
             bad(f"alpha must be in [-1, 1] (-1 = OpenCV's default), got {self.alpha}")
         if self.refine_window < 0 or (self.refine_window and self.refine_window % 2 == 0):
             bad(f"refine_window must be 0 (off) or a positive odd number, got {self.refine_window}")
-        if self.refine_sigma < 0 or self.refine_max_step <= 0 or self.refine_min_texture < 0:
-            bad("refine_sigma and refine_min_texture must be >= 0 and refine_max_step > 0")
+        if (self.refine_sigma < 0 or self.refine_max_step <= 0 or self.refine_min_texture < 0
+                or self.refine_max_spread <= 0):
+            bad("refine_sigma and refine_min_texture must be >= 0, refine_max_step and "
+                "refine_max_spread > 0")
         if self.num_threads is not None and self.num_threads < 0:
             bad("num_threads must be >= 0")
 
@@ -218,14 +221,17 @@ def lr_consistency(d_left: np.ndarray, d_right: np.ndarray, max_diff: float) -> 
 
 
 def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, window: int,
-                    sigma: float, max_step: float, min_texture: float = 0.0) -> np.ndarray:
+                    sigma: float, max_step: float, min_texture: float = 0.0,
+                    max_spread: float = math.inf) -> np.ndarray:
     """One Gauss-Newton (1D Lucas-Kanade) step on each valid disparity.
 
     SGBM's and BM's parabola fit pulls disparities towards whole pixels ("pixel locking"), a bias
     of up to ~0.25 px that a region's median does not average away. Minimising
     ``sum_window (L(x) - R(x - d - delta))^2`` over ``delta`` removes it; steps larger than
     ``max_step`` (occlusions, edges, no texture) are not applied, nor are steps where the
-    window's mean squared gradient is below ``min_texture`` (the step would be mostly noise).
+    window's mean squared gradient is below ``min_texture`` (the step would be mostly noise), nor
+    where the raw disparities inside the window spread over more than ``max_spread`` px (the
+    window straddles a depth edge, e.g. a hand in front of the body).
     """
     lf = left.astype(np.float32)
     rf = right.astype(np.float32)
@@ -246,6 +252,11 @@ def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, 
     keep = np.abs(step) <= max_step
     if min_texture > 0:
         keep &= den >= min_texture
+    if math.isfinite(max_spread):
+        kernel = np.ones((window, window), np.uint8)
+        hi = cv2.dilate(np.where(valid, disparity, -1e6).astype(np.float32), kernel)
+        lo = cv2.erode(np.where(valid, disparity, 1e6).astype(np.float32), kernel)
+        keep &= (hi - lo) <= max_spread
     out = np.where(keep, d0 + step, d0)
     out[~valid] = np.nan
     return out
@@ -276,7 +287,8 @@ def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
     d = fixed_to_float(raw, min_d)
     if options.refine_window:
         d = refine_subpixel(d, lg, rg, options.refine_window, options.refine_sigma,
-                            options.refine_max_step, options.refine_min_texture)
+                            options.refine_max_step, options.refine_min_texture,
+                            options.refine_max_spread)
     if options.lr_check == "full":
         rraw = _match(cv2.flip(rg, 1), cv2.flip(lg, 1), matcher, min_d, num_d, options.pad_left)
         dr = cv2.flip(fixed_to_float(rraw, min_d), 1)

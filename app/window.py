@@ -109,13 +109,14 @@ class MainWindow(QtWidgets.QMainWindow):
     def __init__(self, spec: str | None = None, *, store: SettingsStore | None = None,
                  source_factory: Callable | None = None, engine_factory: Callable | None = None,
                  options: Any = None, display_hz: float = 60.0, stall_timeout: float = 3.0,
-                 probe_cameras: bool = True) -> None:
+                 probe_cameras: bool = True, gesture_factory: Callable | None = None) -> None:
         super().__init__()
         self.setWindowTitle("bodydesk")
         self.store = store or SettingsStore()
         self._source_factory = source_factory
         self._engine_factory = engine_factory
         self._stall_timeout = stall_timeout
+        self._gesture_kw = {} if gesture_factory is None else {"gesture_factory": gesture_factory}
         self.default_options = options if options is not None else default_options()
         saved = self.store.get("options")
         self.options = (options_from_dict(self.default_options, saved)
@@ -367,7 +368,8 @@ class MainWindow(QtWidgets.QMainWindow):
         last = self.store.get("last_source")
         w = Worker(spec, options=self.options, source_factory=self._source_factory,
                    engine_factory=self._engine_factory,
-                   resolve_spec=lambda: startup_spec(last), stall_timeout=self._stall_timeout)
+                   resolve_spec=lambda: startup_spec(last), stall_timeout=self._stall_timeout,
+                   **self._gesture_kw)
         w.opened.connect(self._on_opened)
         w.faulted.connect(self._on_fault)
         w.event.connect(self.log_event)

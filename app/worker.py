@@ -169,6 +169,15 @@ def default_source_factory(spec: str) -> Source:
     return open_source(spec, realtime=True, loop=spec.startswith("synthetic:"))
 
 
+def default_gesture_factory() -> Any:
+    """The gesture recogniser run on every result (``None`` when it is not available)."""
+    try:
+        from tracker.gestures import GestureRecognizer
+    except ImportError:
+        return None
+    return GestureRecognizer()
+
+
 def default_engine_factory(calibration: Calibration, options: Any) -> Any:
     from tracker.pipeline import Tracker  # type: ignore[import-not-found]
 
@@ -242,6 +251,7 @@ class Worker(QtCore.QObject):
                  engine_factory: EngineFactory | None = None,
                  recorder_factory: Callable[..., Any] | None = None,
                  resolve_spec: Callable[[], str] | None = None,
+                 gesture_factory: Callable[[], Any] | None = default_gesture_factory,
                  stall_timeout: float = 3.0, parent: QtCore.QObject | None = None) -> None:
         super().__init__(parent)
         self.spec = spec
@@ -250,6 +260,7 @@ class Worker(QtCore.QObject):
         self._engine_factory = engine_factory or default_engine_factory
         self._recorder_factory = recorder_factory or default_recorder_factory
         self._resolve_spec = resolve_spec
+        self._gesture_factory = gesture_factory
         self.stall_timeout = stall_timeout
         self.latest: Update | None = None
         self.info: SourceOpened | None = None
@@ -538,6 +549,12 @@ class Worker(QtCore.QObject):
                 msg = exc.message if isinstance(exc, BodydeskError) else f"{type(exc).__name__}: {exc}"
                 engine_error = f"tracking engine unavailable: {msg}"
                 self._report_fault(engine_error, exc)
+            gestures = None
+            if self._gesture_factory is not None:
+                try:
+                    gestures = self._gesture_factory()
+                except Exception:  # noqa: BLE001 - optional: tracking goes on without it
+                    log.exception("gesture recogniser")
             rate = _Rate()
             last_status = None
             errors_in_row = 0
@@ -555,6 +572,8 @@ class Worker(QtCore.QObject):
                     try:
                         if cmd[0] == "reset":
                             engine.reset()
+                            if gestures is not None and hasattr(gestures, "reset"):
+                                gestures.reset()
                             self._t_event.emit("tracker reset")
                         elif cmd[0] == "relearn":
                             engine.relearn_background()
@@ -587,6 +606,13 @@ class Worker(QtCore.QObject):
                         log.error("%s\n%s", error, traceback.format_exc())
                         if errors_in_row == 1:
                             self._t_event.emit(error)
+                if result is not None and gestures is not None:
+                    try:
+                        events = tuple(gestures.process(result))
+                        if events:
+                            result = replace(result, gestures=tuple(result.gestures) + events)
+                    except Exception:  # noqa: BLE001 - a recogniser bug must not stop tracking
+                        log.exception("gesture recogniser on frame %s", item.frame.index)
                 t1 = time.monotonic()
                 if result is not None:
                     status = getattr(result.status, "value", str(result.status))

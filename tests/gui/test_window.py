@@ -149,3 +149,19 @@ def test_export_avatar_and_cloud(make_window, qtbot, tmp_path):
     assert np.min(np.linalg.norm(v - head, axis=1)) == pytest.approx(0.10, abs=0.02)
     cloud = o3d.io.read_point_cloud(str(paths[2]))
     assert len(cloud.points) > 100 and cloud.has_colors()
+
+
+def test_state_changes_and_gestures_reach_the_event_log(make_window, qtbot):
+    from tracker.types import GestureEvent
+
+    class EveryTenth:
+        def process(self, result):
+            if result.frame_index % 10 == 0:
+                return (GestureEvent(result.frame_index, result.t, "swipe_left", "right"),)
+            return ()
+
+    w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin(),
+                    gesture_factory=EveryTenth)
+    qtbot.waitUntil(lambda: "gesture swipe_left (right)" in w.event_log.toPlainText(),
+                    timeout=5000)
+    assert "state tracking" in w.event_log.toPlainText()

@@ -89,7 +89,7 @@ class ForegroundOptions:
     color_k_sigma: float = 3.5
     #: intensity deviation in standard deviations (after the global gain correction)
     intensity_k_sigma: float = 4.0
-    min_sigma_chroma: float = 0.025
+    min_sigma_chroma: float = 0.015
     min_sigma_intensity: float = 0.035
     #: below this intensity the chroma is shrunk linearly towards grey (sensor noise dominates)
     dark_intensity: float = 0.12
@@ -167,14 +167,10 @@ def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
     The chroma of pixels darker than ``dark_intensity`` is scaled by ``I / dark_intensity``.
     """
     hsi = bgr_to_hsi(bgr)
-    h, s, i = hsi[..., 0], hsi[..., 1], hsi[..., 2]
-    w = s * np.minimum(i * (1.0 / dark_intensity), 1.0)
-    ang = h * np.float32(2.0 * np.pi)
-    out = np.empty(hsi.shape, np.float32)
-    out[..., 0] = w * np.cos(ang)
-    out[..., 1] = w * np.sin(ang)
-    out[..., 2] = i
-    return out
+    h, s, i = cv2.split(hsi)
+    w = s * np.minimum(i * np.float32(1.0 / dark_intensity), np.float32(1.0))
+    a, b = cv2.polarToCart(w, h * np.float32(2.0 * np.pi))
+    return cv2.merge((a, b, i))
 
 
 def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
@@ -197,7 +193,7 @@ def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
 
 
 def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The depth model's vote. ``z`` current depth, ``bg`` background depth (NaN: unknown).
 
     Rules (``bg`` here already holds the interpolated background where none was learned):
@@ -205,24 +201,26 @@ def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
     1. measured now, background known: foreground iff ``z < bg - (margin_m + margin_rel * bg)``;
     2. measured now, no background at all (nothing to interpolate from): foreground iff
        ``z < max_person_distance_m``;
-    3. no measurement now: foreground iff within ``hole_radius`` of a pixel that is foreground
-       by rule 1 or 2 (so that the colour test can keep hair and silhouette edges).
+    3. no measurement now: a *candidate* iff within ``hole_radius`` of a pixel that is
+       foreground by rule 1 or 2 (hair and silhouette edges, where depth cameras leave holes);
+       candidates become foreground only if the colour test confirms them.
 
-    Returns ``(vote, strong)``: ``strong`` marks pixels nearer than the background by at least
-    ``strong_depth_margin_m``, which need no colour confirmation.
+    Returns ``(measured, candidates, strong)``: foreground by rules 1-2, hole candidates by
+    rule 3, and the measured pixels nearer than the background by at least
+    ``strong_depth_margin_m`` (or by rule 2), which need no colour confirmation.
     """
     valid = np.isfinite(z)
     known = np.isfinite(bg)
     with np.errstate(invalid="ignore"):
         gap = bg - z
         thr = np.float32(options.depth_margin_m) + np.float32(options.depth_margin_rel) * bg
-        near = (valid & known & (gap > thr))
+        near = valid & known & (gap > thr)
         far_band = valid & ~known & (z < np.float32(options.max_person_distance_m))
         strong = valid & known & (gap > np.float32(options.strong_depth_margin_m))
-    measured_fg = near | far_band
+    measured = near | far_band
     strong |= far_band
-    vote = measured_fg | (~valid & _dilate(measured_fg, options.hole_radius))
-    return vote, strong
+    candidates = ~valid & _dilate(measured, options.hole_radius)
+    return measured, candidates, strong
 
 
 def estimate_gains(x: np.ndarray, bg_bgr: np.ndarray, sample: np.ndarray, min_samples: int,
@@ -352,6 +350,19 @@ class Foreground:
         """The last global per-channel (B, G, R) illumination gain against the background."""
         return self._gains.copy()
 
+    def known_mask(self) -> np.ndarray:
+        """HxW bool (input resolution): pixels whose colour background is modelled (final or
+        provisional); with colour off, those whose depth background is learned."""
+        m = self._c_model if self.options.use_color else np.isfinite(self._z_mean)
+        return self._upsample(m)
+
+    def background(self) -> tuple[np.ndarray, np.ndarray]:
+        """The model at processing resolution, for display: (BGR uint8 mean in the gain-corrected
+        space, background depth in metres with NaN where not learned)."""
+        bgr = np.clip(self._bgr_mean, 0, 255).astype(np.uint8)
+        bgr[~self._c_model] = 0
+        return bgr, self._z_mean.copy()
+
     # ------------------------------------------------------------------ main
     def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
                 person_hint: np.ndarray | None = None) -> ForegroundResult:
@@ -393,7 +404,7 @@ class Foreground:
         # ---------------- colour
         t1 = time.perf_counter()
         feat = None
-        color_vote = None
+        color_vote = color_seen = None
         if use_color:
             if o.normalize_illumination and self._c_model.any():
                 idx = self._gain_idx
@@ -405,28 +416,31 @@ class Foreground:
             feat = color_features(x, o.dark_intensity)
             color_vote = color_deviation(feat, self._c_mean, self._c_var, o)
             unknown = ~self._c_model
+            color_seen = color_vote & self._c_model  # a deviation from an actual model
             if unknown.any():
-                # no colour model: abstain (depth decides) or, colour-only, trust the hint
+                # no colour model: abstain when depth decides; colour only, the pixel is
+                # foreground inside the hint, or (no hint) if it was last known as the person
                 if use_depth:
                     color_vote |= unknown
                 elif hint is not None:
-                    color_vote |= unknown & hint
+                    color_vote = np.where(unknown, hint, color_vote)
                 else:
-                    color_vote &= self._c_model
+                    color_vote = np.where(unknown, self._hinted, color_vote)
         times["color"] = (time.perf_counter() - t1) * 1e3
 
         # ---------------- depth
         t2 = time.perf_counter()
-        depth_vote = strong = None
+        depth_vote = holes = strong = None
         if use_depth:
             bg = self._depth_background()
-            depth_vote, strong = depth_decision(z, bg, o)
+            depth_vote, holes, strong = depth_decision(z, bg, o)
         times["depth"] = (time.perf_counter() - t2) * 1e3
 
         # ---------------- combine + clean
         t3 = time.perf_counter()
         if depth_vote is not None and color_vote is not None and o.use_color:
-            raw = (depth_vote & color_vote) | strong
+            # hole candidates need a real colour deviation (not an abstention)
+            raw = (depth_vote & color_vote) | (holes & color_seen) | strong
         elif depth_vote is not None:
             raw = depth_vote
         else:
@@ -437,7 +451,7 @@ class Foreground:
         # ---------------- learning / adaptation
         t4 = time.perf_counter()
         if depth_vote is not None:
-            busy = mask | depth_vote
+            busy = mask | depth_vote | holes
         else:
             busy = mask | color_vote
         if hint is not None:
@@ -450,7 +464,7 @@ class Foreground:
 
         # ---------------- upsample
         t5 = time.perf_counter()
-        full_mask = self._upsample(mask)
+        full_mask = self._upsample(mask, smooth=True)
         full_color = self._upsample(color_vote) if color_vote is not None else full_mask
         full_depth = self._upsample(depth_vote) if depth_vote is not None else None
         times["upsample"] = (time.perf_counter() - t5) * 1e3
@@ -471,12 +485,16 @@ class Foreground:
             img = cv2.resize(img, (self.pw, self.ph), interpolation=cv2.INTER_AREA)
         return img
 
-    def _upsample(self, m: np.ndarray) -> np.ndarray:
+    def _upsample(self, m: np.ndarray, smooth: bool = False) -> np.ndarray:
+        """Processing-size bool mask -> input size: bilinear + threshold (smooth edges) for the
+        final mask, nearest neighbour (cheaper) for the per-model masks."""
         if (self.pw, self.ph) == (self.width, self.height):
             return m.copy()
-        u = cv2.resize(m.view(np.uint8) * np.uint8(255), (self.width, self.height),
-                       interpolation=cv2.INTER_LINEAR)
-        return u > 127
+        size = (self.width, self.height)
+        if smooth:
+            u = cv2.resize(m.view(np.uint8) * np.uint8(255), size, interpolation=cv2.INTER_LINEAR)
+            return u > 127
+        return cv2.resize(m.view(np.uint8), size, interpolation=cv2.INTER_NEAREST).view(bool)
 
     def _depth_background(self) -> np.ndarray:
         """Background depth for the decision: the model where it has a value, elsewhere the
@@ -515,8 +533,13 @@ class Foreground:
             eligible = ~busy
             # a hint is trusted to cover the person: unknown pixels outside it are completed
             # even where the provisional rules call them foreground (e.g. a cabinet in front of
-            # an interpolated wall); without a hint only where the frame is background
-            complete = ~_dilate(hint, self.options.adapt_margin) if hint is not None else eligible
+            # an interpolated wall); without a hint only where depth says background
+            if hint is not None:
+                complete = ~_dilate(hint, self.options.adapt_margin)
+            elif z is not None:
+                complete = eligible
+            else:  # colour only, no hint: nothing can vouch for an unknown pixel
+                complete = np.zeros(busy.shape, bool)
         if feat is not None:
             self._update_color(x, feat, eligible, complete, learning, last_learning, need_learn)
         if z is not None:
@@ -552,11 +575,11 @@ class Foreground:
         self._c_model = self._c_known | (self._c_cnt >= 1)
         ad = eligible & self._c_known & ~newly
         if not learning and o.adapt_rate > 0 and ad.any():
-            r = (ad.astype(np.float32) * np.float32(o.adapt_rate))[..., None]
+            m8 = ad.view(np.uint8)
             d = feat - self._c_mean
-            self._c_mean += r * d
-            self._c_var += r * (d * d - self._c_var)
-            self._bgr_mean += r * (x - self._bgr_mean)
+            cv2.accumulateWeighted(d * d, self._c_var, o.adapt_rate, m8)
+            cv2.accumulateWeighted(feat, self._c_mean, o.adapt_rate, m8)
+            cv2.accumulateWeighted(x, self._bgr_mean, o.adapt_rate, m8)
 
     def _update_depth(self, z: np.ndarray, eligible: np.ndarray, complete: np.ndarray,
                       learning: bool, last_learning: bool, need_learn: float) -> None:
@@ -593,9 +616,9 @@ class Foreground:
             self._z_sum[newly] = 0
             ad = eligible & self._z_known & valid & ~newly
             if not learning and o.depth_adapt_rate > 0 and ad.any():
-                step = np.float32(o.depth_adapt_rate) * (np.where(ad, z, self._z_mean)
-                                                         - self._z_mean)
-                self._z_mean += step
+                # OpenCV blends NaN sources even outside the mask: pass zeros there
+                cv2.accumulateWeighted(np.where(valid, z, np.float32(0)), self._z_mean,
+                                       o.depth_adapt_rate, ad.view(np.uint8))
         if not np.array_equal(before, np.isfinite(self._z_mean)):
             self._z_fill_dirty = True
 

@@ -146,10 +146,12 @@ def test_depth_rules():
     nan = np.nan
     z = np.array([[1.0, nan, 2.96, 5.0, nan, 1.5, 2.97, 2.97, nan]], np.float32)
     bg = np.array([[3.0, 3.0, 3.0, 3.0, 3.0, nan, 3.0, 3.0, 3.0]], np.float32)
-    vote, strong = depth_decision(z, bg, o)
-    # 0: nearer by 2 m; 1: hole next to 0; 2: within the margin; 3: farther; 4: hole next to 5;
-    # 5: no background, inside the distance band; 6, 7: within the margin; 8: hole far from any
-    assert vote.tolist() == [[True, True, False, False, True, True, False, False, False]]
+    measured, holes, strong = depth_decision(z, bg, o)
+    # 0: nearer by 2 m; 1: hole next to 0 (a candidate); 2: within the margin; 3: farther;
+    # 4: hole next to 5 (a candidate); 5: no background, inside the distance band;
+    # 6, 7: within the margin; 8: hole far from any foreground
+    assert measured.tolist() == [[True, False, False, False, False, True, False, False, False]]
+    assert holes.tolist() == [[False, True, False, False, True, False, False, False, False]]
     assert strong.tolist() == [[True, False, False, False, False, True, False, False, False]]
 
 

@@ -206,7 +206,7 @@ def test_unplugged_camera_is_a_device_error():
 
 def test_stalled_camera_times_out():
     with fake_devices({0: "fps=0,stall_after=2"}):
-        s = CameraSource(0, opts=CameraOptions(read_timeout_s=0.2))
+        s = CameraSource(0, opts=CameraOptions(read_timeout_s=0.2, release_timeout_s=0.1))
         s.read(), s.read()
         t0 = time.monotonic()
         with pytest.raises(DeviceError, match=r"camera:0 .*no frame for 0.2 s \(the camera "
@@ -219,7 +219,7 @@ def test_stalled_camera_times_out():
 def test_stall_before_the_first_frame():
     with fake_devices({0: "fps=0,stall_after=0"}):
         with pytest.raises(DeviceError, match="no frame for 0.3 s"):
-            CameraSource(0, opts=CameraOptions(first_frame_timeout_s=0.3))
+            CameraSource(0, opts=CameraOptions(first_frame_timeout_s=0.3, release_timeout_s=0.1))
 
 
 def test_frame_size_change_mid_stream():
@@ -298,7 +298,7 @@ def test_stereo_pair_failures(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="two cameras"):
         open_source("stereo:0")
     with fake_devices({0: "fps=0", 1: "fps=0,stall_after=1"}):
-        s = StereoCameraSource(0, 1, opts=CameraOptions(read_timeout_s=0.2))
+        s = StereoCameraSource(0, 1, opts=CameraOptions(read_timeout_s=0.2, release_timeout_s=0.1))
         with pytest.raises(DeviceError, match="stalled"):
             s.read(), s.read()
         s.close()
@@ -496,3 +496,55 @@ def test_opencv_backend_names_a_missing_camera(tmp_path, monkeypatch):
     with pytest.raises(DeviceError, match=r"notacam: cannot open the camera"):
         OpenCVDevice(str(tmp_path / "notacam"))
     assert all(isinstance(name, str) for _, name, _ in list_devices())
+
+
+def test_close_never_releases_a_device_under_a_stuck_grab(monkeypatch, caplog):
+    """OpenCV must not be released while another thread is inside grab(): a stuck device is
+    abandoned with a warning; a fake (releasable from any thread) is woken up."""
+    import threading
+
+    import tracker.sources.camera as camera_mod
+
+    class StuckDevice:
+        name = "stuck camera"
+        fps = None
+
+        def __init__(self):
+            self.n = 0
+            self.inside = threading.Event()
+            self.released_while_inside = False
+            self.gate = threading.Event()
+
+        def grab(self):
+            self.n += 1
+            if self.n > 1:
+                self.inside.set()
+                self.gate.wait(5)
+                self.inside.clear()
+            return True
+
+        def retrieve(self):
+            return np.zeros((H, W, 3), np.uint8)
+
+        def release(self):
+            self.released_while_inside |= self.inside.is_set()
+
+    dev = StuckDevice()
+    monkeypatch.setattr(camera_mod, "open_device", lambda ident, **kw: dev)
+    s = CameraSource(0, opts=CameraOptions(read_timeout_s=0.1, release_timeout_s=0.1))
+    s.read()
+    with pytest.raises(DeviceError, match="stalled"):
+        s.read()
+    with caplog.at_level("WARNING", logger="tracker.sources.camera"):
+        s.close()
+    assert "stuck in its driver" in caplog.text and not dev.released_while_inside
+    dev.gate.set()
+    monkeypatch.undo()
+
+    with fake_devices({0: "fps=0,stall_after=1"}):
+        s = CameraSource(0, opts=CameraOptions(read_timeout_s=0.1, release_timeout_s=0.1))
+        fake = s._devices[0]
+        with pytest.raises(DeviceError, match="stalled"):
+            s.read(), s.read()
+        s.close()
+        assert fake._released.is_set()

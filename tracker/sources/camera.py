@@ -12,6 +12,7 @@ grab.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import logging
 import math
 import queue
 import threading
@@ -30,6 +31,7 @@ from .base import Source, SourceInfo
 from .devices import DeviceId, VideoDevice, device_label, open_device
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -38,11 +40,13 @@ class CameraOptions:
 
     first_frame_timeout_s: float = 5.0  # cameras take a moment to start streaming
     read_timeout_s: float = 2.0  # no frame for this long = stalled
+    release_timeout_s: float = 1.0  # close() waits this long for a busy capture thread
     assumed_hfov_deg: float = 60.0  # an uncalibrated camera's assumed horizontal field of view
     assumed_baseline_m: float = 0.06  # an uncalibrated stereo rig's assumed baseline
 
     def __post_init__(self) -> None:
-        for name in ("first_frame_timeout_s", "read_timeout_s", "assumed_baseline_m"):
+        for name in ("first_frame_timeout_s", "read_timeout_s", "release_timeout_s",
+                     "assumed_baseline_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"CameraOptions.{name} must be a positive number, got {v!r}")
@@ -171,9 +175,29 @@ class _LiveSource(Source):
         if self._closed:
             return
         self._closed = True
-        for d in self._devices:
-            d.release()
+
+        def release_all() -> None:
+            for d in self._devices:
+                d.release()
+
+        # release on the capture thread, never while it is inside a device call (OpenCV does not
+        # allow that); a capture thread stuck in a stalled driver is abandoned, except for
+        # devices that can be released from any thread (the fake), which wakes it up
+        fut = self._pool.submit(release_all)
         self._pool.stop()
+        try:
+            fut.result(timeout=self.opts.release_timeout_s)
+        except cf.TimeoutError:
+            fut.cancel()
+            stuck = [d for d in self._devices if not getattr(d, "release_from_any_thread", False)]
+            for d in self._devices:
+                if d not in stuck:
+                    d.release()
+            if stuck:
+                log.warning("%s: the camera is stuck in its driver; abandoning it (unplug it to "
+                            "free it)", self.spec)
+        except Exception:  # a driver error while releasing is not worth failing close()
+            log.debug("%s: error while releasing", self.spec, exc_info=True)
 
     def __del__(self) -> None:  # pragma: no cover - best effort
         try:

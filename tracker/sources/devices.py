@@ -286,6 +286,9 @@ def frame_counter(img: np.ndarray) -> int:
 class FakeDevice:
     """A :class:`VideoDevice` for tests (see :class:`FakeDeviceSpec`)."""
 
+    #: release() may be called while another thread is inside grab() (it wakes a stall)
+    release_from_any_thread = True
+
     def __init__(self, ident: DeviceId, spec: FakeDeviceSpec) -> None:
         self.ident = normalise_id(ident)
         self.name = f"fake {device_label(self.ident)}"

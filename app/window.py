@@ -28,6 +28,8 @@ log = logging.getLogger("bodydesk.gui")
 DEFAULT_SCENARIO = "calm"
 #: How often the plots are redrawn (Hz); panes follow the display timer.
 PLOT_HZ = 10.0
+#: The window's size on first start (pixels), if the screen is large enough.
+DEFAULT_SIZE = (1560, 960)
 #: Lines kept in the event log.
 EVENT_LOG_LINES = 2000
 
@@ -591,7 +593,7 @@ class MainWindow(QtWidgets.QMainWindow):
             if geo:
                 self.restoreGeometry(QtCore.QByteArray(base64.b64decode(geo)))
             else:
-                self.resize(1560, 960)
+                self._default_size()
             if state:
                 self.restoreState(QtCore.QByteArray(base64.b64decode(state)))
             else:
@@ -600,7 +602,16 @@ class MainWindow(QtWidgets.QMainWindow):
                 if name in self._splitters and isinstance(sizes, list):
                     self._splitters[name].setSizes([int(x) for x in sizes])
         except (ValueError, TypeError):
-            self.resize(1560, 960)
+            self._default_size()
+
+    def _default_size(self) -> None:
+        """1560x960, or 95% of a smaller screen."""
+        w, h = DEFAULT_SIZE
+        screen = QtGui.QGuiApplication.primaryScreen()
+        if screen is not None:
+            avail = screen.availableGeometry()
+            w, h = min(w, int(avail.width() * 0.95)), min(h, int(avail.height() * 0.95))
+        self.resize(w, h)
 
     def _default_layout(self) -> None:
         self.resizeDocks([self.settings_dock], [330], QtCore.Qt.Orientation.Horizontal)

@@ -1,0 +1,62 @@
+"""What the window opens on start, and how quickly the UI's actions return."""
+
+from __future__ import annotations
+
+import time
+
+from app.window import startup_spec
+from tests.gui.fakes import ScriptedSource, StandInEngine
+from tracker.config import rig_calibration_path
+from tracker.sources.base import SourceInfo
+
+MONO = SourceInfo("camera:0", "mono", "USB camera", live=True)
+MONO2 = SourceInfo("camera:1", "mono", "USB camera", live=True)
+PAIR = SourceInfo("stereo:0,1", "stereo", "cameras 0 and 1 as a stereo pair", live=True)
+RGBD = SourceInfo("realsense:123", "rgbd", "RealSense", live=True)
+
+
+def test_a_fresh_install_without_cameras_opens_the_calm_scene():
+    assert startup_spec(None, []) == "synthetic:calm"
+
+
+def test_the_configured_rig_comes_first(tmp_path):
+    cams = [MONO, MONO2, RGBD, PAIR]
+    # without a saved rig calibration: the first pair or RGB-D camera
+    assert startup_spec(None, cams) == "realsense:123"
+    rig = rig_calibration_path()
+    rig.parent.mkdir(parents=True)
+    rig.write_text("%YAML:1.0\n")
+    assert startup_spec(None, cams) == "stereo:0,1"
+
+
+def test_a_single_camera_beats_the_last_source_and_the_scene(tmp_path):
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    assert startup_spec(str(rec), [MONO]) == "camera:0"
+    assert startup_spec(str(rec), []) == str(rec)
+    assert startup_spec("synthetic:fast", []) == "synthetic:fast"
+    assert startup_spec(str(tmp_path / "gone"), []) == "synthetic:calm"
+
+
+def test_ui_actions_return_within_50_ms_while_tracking(make_window, qtbot, tmp_path):
+    w = make_window("fake:a", source_factory=lambda s: ScriptedSource(s),
+                    engine_factory=lambda c, o: StandInEngine(c, o))
+    qtbot.waitUntil(lambda: w.display_frames > 5, timeout=8000)
+    actions = {
+        "pause": w.pause, "play": w.play, "reset": w.reset_tracker,
+        "relearn": w.relearn_background, "mirror": lambda: w.mirror_box.toggle(),
+        "record": lambda: w.start_recording(tmp_path / "r"), "stop record": w.stop_recording,
+        "switch source": lambda: w.switch_source("fake:b"), "retry": w.retry,
+    }
+    slow = {}
+    for name, act in actions.items():
+        t0 = time.perf_counter()
+        act()
+        dt = (time.perf_counter() - t0) * 1000
+        if dt > 50:
+            slow[name] = dt
+        qtbot.wait(50)
+    assert not slow, f"actions over 50 ms: {slow}"
+    # the event loop keeps turning while frames flow: repaint intervals stay short
+    n = w.display_frames
+    qtbot.waitUntil(lambda: w.display_frames > n + 5, timeout=5000)

@@ -397,3 +397,90 @@ def test_session_captures_enough_synthetic_views_and_calibrates():
     sol = s.calibrate()
     assert sol.calibration.K[0, 0] == pytest.approx(600.0, rel=0.01)
     assert s.solution_problems() == []
+
+
+# ---------------------------------------------------------------------------------- feeds
+def test_session_from_a_stereo_recording(tmp_path):
+    """A stereo recording (the format tracker.sources reads) as the calibrator's source."""
+    from tracker.calibration.feed import SourceFeed, open_feed
+    from tracker.recording import RecordingWriter
+    from tracker.types import Frame
+
+    K1, D1, K2, D2, R, T = RIG.matrices()
+    cal = Calibration(kind="stereo", width=RIG.width, height=RIG.height, K=K1, D=D1, K2=K2, D2=D2,
+                      R=R, T=T)
+    rng = np.random.default_rng(21)
+    hold, n = 2, 12
+    with RecordingWriter(tmp_path / "rec", "stereo", cal, fps=10.0) as w:
+        for k, pose in enumerate(default_poses(n, rng, BOARD, RIG)):
+            li, ri, _, _ = render_stereo(BOARD, RIG, *pose, rng)
+            for j in range(hold):
+                i = k * hold + j
+                w.write(Frame(index=i, t=i / 10.0, color=cv2.cvtColor(li, cv2.COLOR_GRAY2BGR),
+                              right=cv2.cvtColor(ri, cv2.COLOR_GRAY2BGR)))
+    feed = open_feed(str(tmp_path / "rec"))
+    try:
+        assert isinstance(feed, SourceFeed)
+        s = CalibrationSession(BOARD, SessionOptions(still_frames=1))
+        for _ in range(n * hold):
+            f = feed.read()
+            s.add_view(f.left, f.right, f.name)
+    finally:
+        feed.close()
+    assert s.n_views >= 10  # lossy video compression keeps the corners sharp enough
+    assert s.calibrate().calibration.K[0, 0] == pytest.approx(600.0, rel=0.02)
+
+
+def test_feeds_refuse_what_they_cannot_use(tmp_path):
+    from tracker.calibration.feed import PairFeed, find_pairs, open_feed
+
+    with pytest.raises(InputError, match="neither a folder of left"):
+        open_feed(str(tmp_path))
+    with pytest.raises(InputError, match="not a stereo source"):
+        open_feed("synthetic:calm?kind=mono")
+    (tmp_path / "left1.png").write_bytes(b"")
+    with pytest.raises(InputError, match="no left"):
+        find_pairs(tmp_path)
+    img = np.zeros((20, 30), np.uint8)
+    cv2.imwrite(str(tmp_path / "right1.png"), img)
+    cv2.imwrite(str(tmp_path / "left1.png"), img)
+    cv2.imwrite(str(tmp_path / "left2.png"), img)
+    cv2.imwrite(str(tmp_path / "right2.png"), np.zeros((10, 30), np.uint8))
+    feed = PairFeed.from_folder(tmp_path, hold=2, loop=False)
+    assert [feed.read().name for _ in range(2)] == ["left1.png", "left1.png"]
+    with pytest.raises(InputError, match="differ in size"):
+        feed.read()
+
+
+def test_charuco_rig_recovered_with_partial_views():
+    """ChArUco boards rendered by inverse texture mapping, some partly outside the image."""
+    from tracker.calibration.synthetic import (TextureRenderer, charuco_texture,
+                                               render_charuco_stereo)
+
+    board = BoardSpec(7, 5, 0.03, charuco="4X4_50")
+    K1, D1, K2, D2, R, T = RIG.matrices()
+    size = (RIG.width, RIG.height)
+    ren = (TextureRenderer(K1, D1, size, 2), TextureRenderer(K2, D2, size, 2))
+    tex, A = charuco_texture(board)
+    rng = np.random.default_rng(3)
+    poses = default_poses(12, rng, board, RIG)
+    # two more with the board's left part outside the left image
+    for rv, tv in poses[:2]:
+        poses.append((rv, tv + np.array([-0.12, 0.0, 0.0]) * tv[2]))
+    views, partial = [], 0
+    for k, (rv, tv) in enumerate(poses):
+        li, ri, lt, rt = render_charuco_stereo(board, RIG, ren, tex, A, rv, tv, rng)
+        dl, dr = detect(li, board), detect(ri, board)
+        assert dl.found and dr.found, k
+        err = np.linalg.norm(dl.corners - lt[dl.ids], axis=1)
+        assert np.sqrt(np.mean(err ** 2)) < 0.4
+        partial += int(not dl.complete)
+        views.append(StereoView(f"c{k}", dl, dr))
+    assert partial >= 1
+    sol = solve(views, board)
+    cal = sol.calibration
+    assert cal.K[0, 0] == pytest.approx(K1[0, 0], rel=0.01)
+    assert cal.K2[1, 1] == pytest.approx(K2[1, 1], rel=0.01)
+    assert abs(cal.K[0, 2] - K1[0, 2]) < 8 and abs(cal.K[1, 2] - K1[1, 2]) < 8
+    assert np.linalg.norm(cal.T - T) < 0.005
+    assert sol.rms < 0.4

@@ -153,3 +153,84 @@ def render_stereo(board: BoardSpec, rig: SyntheticRig, rvec: np.ndarray, tvec: n
     li, lt = render_view(board, K1, D1, rvec, tvec, size, rng, **kw)
     ri, rt = render_view(board, K2, D2, r2.ravel(), t2, size, rng, **kw)
     return li, ri, lt, rt
+
+
+def _rays(K: np.ndarray, D: np.ndarray, size: tuple[int, int], supersample: int) -> np.ndarray:
+    """(H*ss, W*ss, 2) normalised undistorted coordinates of every (sub)pixel centre."""
+    import cv2
+
+    w, h = size
+    ss = supersample
+    u = (np.arange(w * ss) - (ss - 1) / 2.0) / ss
+    v = (np.arange(h * ss) - (ss - 1) / 2.0) / ss
+    uu, vv = np.meshgrid(u, v)
+    pts = np.stack([uu.ravel(), vv.ravel()], 1).reshape(-1, 1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9)
+    und = cv2.undistortPointsIter(pts, K, D, None, None, crit)
+    return und.reshape(h * ss, w * ss, 2)
+
+
+class TextureRenderer:
+    """Renders a flat textured board through a camera by inverse mapping: every output
+    (sub)pixel's ray (lens distortion undone once per camera) meets the board plane, and the
+    texture is sampled there. Works for any board picture (ChArUco boards here)."""
+
+    def __init__(self, K: np.ndarray, D: np.ndarray, size: tuple[int, int], supersample: int = 3):
+        self.K, self.D, self.size, self.ss = K, D, size, supersample
+        self._rays = _rays(K, D, size, supersample)
+
+    def render(self, texture: np.ndarray, tex_from_board: np.ndarray, rvec, tvec,
+               background: int = 110) -> np.ndarray:
+        """``tex_from_board``: 3x3 affine taking board-plane metres (x, y, 1) to texture pixel
+        centres. Returns a grey uint8 image of ``size``."""
+        import cv2
+
+        Rb, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64))
+        Hm = np.column_stack([Rb[:, 0], Rb[:, 1], np.asarray(tvec, dtype=np.float64)])
+        Hinv = tex_from_board @ np.linalg.inv(Hm)  # normalised image coords -> texture pixels
+        r = self._rays
+        x, y = r[:, :, 0], r[:, :, 1]
+        den = Hinv[2, 0] * x + Hinv[2, 1] * y + Hinv[2, 2]
+        mx = ((Hinv[0, 0] * x + Hinv[0, 1] * y + Hinv[0, 2]) / den).astype(np.float32)
+        my = ((Hinv[1, 0] * x + Hinv[1, 1] * y + Hinv[1, 2]) / den).astype(np.float32)
+        big = cv2.remap(texture, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                        borderValue=background)
+        w, h = self.size
+        return cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA)
+
+
+def charuco_texture(board: BoardSpec, px_per_square: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """A ChArUco board picture with a one-square white margin, and the affine taking the board
+    frame of :meth:`BoardSpec.object_points` (metres, corner 0 at the origin) to its pixels."""
+    import cv2
+
+    sq = px_per_square
+    W, H = (board.cols + 1) * sq, (board.rows + 1) * sq
+    img = board.cv_charuco().generateImage((W, H), marginSize=0)
+    tex = np.full((H + 2 * sq, W + 2 * sq), 255, np.uint8)
+    tex[sq:sq + H, sq:sq + W] = img
+    s = sq / board.square
+    # corner 0 is one square in from the board's top-left, which is one square in from the edge
+    A = np.array([[s, 0, 2 * sq - 0.5], [0, s, 2 * sq - 0.5], [0, 0, 1.0]])
+    return tex, A
+
+
+def render_charuco_stereo(board: BoardSpec, rig: SyntheticRig, renderers, texture, A, rvec, tvec,
+                          rng: np.random.Generator | None = None, noise: float = 1.5):
+    """(left, right, left truth, right truth) of a ChArUco board posed by rvec/tvec (left camera).
+    ``renderers``: a (left, right) pair of :class:`TextureRenderer` for ``rig``."""
+    import cv2
+
+    K1, D1, K2, D2, R, T = rig.matrices()
+    R0, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64))
+    r2, _ = cv2.Rodrigues(R @ R0)
+    t2 = R @ np.asarray(tvec, dtype=np.float64) + T
+    out = []
+    obj = board.object_points().astype(np.float64)
+    for ren, (rv, tv, K, D) in zip(renderers, ((rvec, tvec, K1, D1), (r2.ravel(), t2, K2, D2))):
+        img = ren.render(texture, A, rv, tv).astype(np.float32)
+        if rng is not None and noise > 0:
+            img = img + rng.normal(0.0, noise, img.shape)
+        truth, _ = cv2.projectPoints(obj, np.asarray(rv, dtype=np.float64), tv, K, D)
+        out.append((np.clip(img, 0, 255).astype(np.uint8), truth.reshape(-1, 2)))
+    return out[0][0], out[1][0], out[0][1], out[1][1]

@@ -44,8 +44,10 @@ def _spec(spec: str, kind: str | None) -> str:
 
 
 def make_gesture_hook(calibration):
-    """The gesture recogniser's per-frame hook, or ``None`` (the gesture stage adds it)."""
-    return None
+    """The gesture recogniser's per-frame hook: TrackResult -> gesture events (metric 3D only)."""
+    from ..gestures import GestureRecognizer
+
+    return GestureRecognizer().process
 
 
 def run(args) -> int:

@@ -102,6 +102,7 @@ class GestureOptions:
     engage_max_speed: float = 0.6  # and roughly still (m/s over the hold)
     engage_max_lateral: float = 0.20  # and within this of the own shoulder, sideways
     engage_max_height: float = 0.0  # and not above the shoulder line
+    engage_other_max_height: float = -0.05  # while the other hand is this far below the torso
     disengage_drop_s: float = 1.0  # both hands below the torso's centre this long
     person_lost_s: float = 0.3
 
@@ -134,7 +135,8 @@ class GestureOptions:
                 continue
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"gesture options: {f.name} must be a finite number, got {v!r}")
-            if f.name not in ("engage_min_height", "two_hand_min_height", "engage_max_height") and v < 0:
+            if f.name not in ("engage_min_height", "two_hand_min_height", "engage_max_height",
+                              "engage_other_max_height") and v < 0:
                 raise ConfigError(f"gesture options: {f.name} must not be negative, got {v!r}")
         for name in ("stroke_max_s", "settle_window_s", "raise_hold_s", "wave_window_s",
                      "two_hand_max_s", "clap_max_s", "engage_hold_s", "swipe_distance",

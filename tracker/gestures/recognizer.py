@@ -625,6 +625,10 @@ class GestureRecognizer:
                         rs = to_user(p - sh)
                         in_band = (abs(float(rs[0])) <= o.engage_max_lateral
                                    and float(rs[1]) <= o.engage_max_height)
+                    other = self._hands["right" if h.name == "left" else "left"]
+                    op = other.current if other.last_t == s.t else None
+                    if op is not None and float(to_user(op - torso)[1]) > o.engage_other_max_height:
+                        in_band = False  # the other hand must be down: a deliberate one-hand pose
                     times, pos = h.arrays()
                     recent = times >= s.t - min(0.2, o.engage_hold_s)
                     speed = (float(np.linalg.norm(pos[recent][-1] - pos[recent][0])) /

@@ -64,7 +64,8 @@ def test_record_stops_cleanly_on_signal(tmp_path, sig, name):
         if p.poll() is None:
             p.kill()
     assert p.returncode == 0, stderr
-    line = stdout.strip().splitlines()[-1]
+    assert "grabbed at most" in stdout
+    line = stdout.strip().splitlines()[-1]  # the last line says how many frames were saved
     saved = int(line.split()[1])
     assert line.startswith(f"saved {saved} frames to {out}") and f"stopped by {name}" in line
     r = RecordingReader(out)

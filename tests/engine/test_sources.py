@@ -258,6 +258,7 @@ def test_stereo_pair_is_grabbed_together_and_uncalibrated(tmp_path, monkeypatch)
             assert s.calibration.assumed and "uncalibrated" in s.calibration_note
             assert "bodydesk calibrate" in s.calibration_note
             frames = [s.read() for _ in range(4)]
+        assert 0 <= s.skew_s <= s.max_skew_s < 0.5
     for i, f in enumerate(frames):
         assert f.kind == "stereo" and frame_counter(f.color) == frame_counter(f.right) == i
 

@@ -174,9 +174,12 @@ def run(args: argparse.Namespace) -> int:
     saved = tw.frames_written
     span = f", {t_last - t_first:.1f} s" if n > 1 else ""
     stopped = f"; stopped by {why[0]}" if why else ""
-    print(f"saved {saved} frame{'s' if saved != 1 else ''} to {out}{span}{stopped}", flush=True)
+    skew = getattr(source, "max_skew_s", None)
+    if isinstance(skew, float) and saved:
+        print(f"the two cameras were grabbed at most {skew * 1000:.1f} ms apart", flush=True)
     if labels:
         print(f"copied {labels} gesture label{'s' if labels != 1 else ''}", flush=True)
+    print(f"saved {saved} frame{'s' if saved != 1 else ''} to {out}{span}{stopped}", flush=True)
     if tw.blocked_submits:
         print(f"bodydesk: the disk could not keep up: capture waited {tw.blocked_seconds:.1f} s "
               f"for the writer ({tw.blocked_submits} times)", file=sys.stderr)

@@ -206,12 +206,20 @@ class _LiveSource(Source):
             pass
 
 
-def _grab_retrieve(devs: list[VideoDevice]) -> tuple[list[np.ndarray | None], float, list[bool]]:
-    """Grab every device first (close together in time), then retrieve."""
-    oks = [d.grab() for d in devs]
+def _grab_retrieve(devs: list[VideoDevice]
+                   ) -> tuple[list[np.ndarray | None], float, list[bool], float]:
+    """Grab every device first (close together in time), then retrieve.
+
+    Returns the images, the time (taken right after the last grab), the grab results and the
+    grab skew: seconds between the first and the last grab returning (0 for one device)."""
+    oks = []
+    first = None
+    for d in devs:
+        oks.append(d.grab())
+        first = time.monotonic() if first is None else first
     t = time.monotonic()
     imgs = [d.retrieve() if ok else None for d, ok in zip(devs, oks)]
-    return imgs, t, oks
+    return imgs, t, oks, t - (first if first is not None else t)
 
 
 class CameraSource(_LiveSource):
@@ -239,7 +247,7 @@ class CameraSource(_LiveSource):
 
     def _capture(self, first: bool) -> Frame:
         timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
-        imgs, t, oks = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
+        imgs, t, oks, _ = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
         if not oks[0] or imgs[0] is None:
             raise DeviceError(f"{self.name}: the camera stopped delivering frames (unplugged?); "
                               f"plug it in again and reopen the source")
@@ -266,6 +274,9 @@ class StereoCameraSource(_LiveSource):
             raise
         super().__init__(spec, devs, opts)
         self.names = [f"{spec}: left {devs[0].name}", f"{spec}: right {devs[1].name}"]
+        #: seconds between the left and the right grab returning, last frame / worst so far
+        self.skew_s = 0.0
+        self.max_skew_s = 0.0
         try:
             self._pending = self._capture(first=True)
             w, h = self._size  # type: ignore[misc]
@@ -282,7 +293,9 @@ class StereoCameraSource(_LiveSource):
 
     def _capture(self, first: bool) -> Frame:
         timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
-        imgs, t, oks = self._call(lambda: _grab_retrieve(self._devices), timeout, self.spec)
+        imgs, t, oks, skew = self._call(lambda: _grab_retrieve(self._devices), timeout, self.spec)
+        self.skew_s = skew
+        self.max_skew_s = max(self.max_skew_s, skew)
         out = []
         for img, ok, name in zip(imgs, oks, self.names):
             if not ok or img is None:
@@ -326,7 +339,7 @@ class SideBySideSource(_LiveSource):
 
     def _capture(self, first: bool) -> Frame:
         timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
-        imgs, t, oks = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
+        imgs, t, oks, _ = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
         if not oks[0] or imgs[0] is None:
             raise DeviceError(f"{self.name}: the camera stopped delivering frames (unplugged?); "
                               f"plug it in again and reopen the source")

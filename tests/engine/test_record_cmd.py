@@ -213,3 +213,17 @@ def test_record_reports_a_failing_disk_and_keeps_what_was_written(tmp_path, monk
     assert "No space left on device" in err.err and "5 frames before it are saved" in err.err
     assert "saved 5 frames" in err.out
     assert len(list(RecordingReader(out))) == 5
+
+
+def test_record_the_real_synthetic_studio_with_its_ground_truth(tmp_path):
+    """synthetic:SCENARIO through open_source reaches tracker.synth.SyntheticSource."""
+    out = tmp_path / "rec"
+    assert main(["record", "synthetic:calm?kind=rgbd&frames=2&present=1&seed=1", str(out)]) == 0
+    r = RecordingReader(out)
+    gt = r.ground_truth()
+    assert len(r) == 2 and r.kind == "rgbd" and len(gt) == 2 and gt[0].person
+    assert r.meta.extra["source"].startswith("synthetic:calm")
+    head = gt[0].joints["head"]
+    u, v = (int(round(x)) for x in head.uv)
+    z = r.frame(0).depth[v, u] * r.calibration.depth_scale
+    assert abs(z - head.xyz[2]) < 0.2  # the depth image sees the face ~9 cm before the centre

@@ -51,7 +51,7 @@ import numpy as np
 
 from .calib import Calibration
 from .errors import InputError
-from .types import BOXED_JOINTS, JOINTS, KINDS, Frame, GestureLabel, GroundTruthFrame, GroundTruthJoint
+from .types import JOINTS, KINDS, Frame, GestureLabel, GroundTruthFrame, GroundTruthJoint
 
 log = logging.getLogger(__name__)
 

@@ -209,6 +209,12 @@ SUBCOMMANDS: dict[str, tuple[Callable, Callable]] = {
     "accuracy": (add_accuracy, run_accuracy),
     "speed": (add_speed, run_speed),
 }
+try:  # the gesture stage's bench (tracker/gestures/bench.py)
+    from ..gestures.bench import add_bench_arguments as _add_gestures, run_bench as _run_gestures
+
+    SUBCOMMANDS["gestures"] = (_add_gestures, _run_gestures)
+except ImportError:  # pragma: no cover - a build without the gesture stage
+    pass
 
 
 def add_arguments(p) -> None:

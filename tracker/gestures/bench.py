@@ -185,6 +185,7 @@ def pointer_figures(run: Run, fps: float) -> dict:
 
 
 def run_bench(args) -> int:
+    """precision, recall, latency, false events per 5 min and pointer jitter/lag"""
     from ..evaluation import PredGesture, score_gestures
 
     t0 = time.perf_counter()

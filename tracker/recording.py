@@ -149,11 +149,11 @@ def parse_timestamps(text: str, frames: int, source: str) -> np.ndarray:
     lines = text.splitlines()
     if not lines or lines[0].strip().replace(" ", "") != "frame,t":
         raise InputError(f"{source}: the first line must be the header 'frame,t'")
-    out = np.empty(frames, dtype=np.float64)
     rows = lines[1:]
     if len(rows) < frames:
         raise InputError(f"{source}: has {len(rows)} timestamp row{'s' if len(rows) != 1 else ''} "
                          f"but meta.json says {frames} frames")
+    out = np.empty(frames, dtype=np.float64)
     for i in range(frames):
         parts = rows[i].split(",")
         try:

@@ -305,6 +305,7 @@ def test_bad_json_meta(rec):
     ({"fps": -3}, r"meta.json: 'fps' must be a positive"),
     ({"frames": 2.5}, r"meta.json: 'frames' must be a whole number"),
     ({"fps": None}, r"meta.json: missing key 'fps'"),
+    ({"frames": 10**15}, r"timestamps.csv: has 4 timestamp rows but meta.json says 10+ frames"),
     ({"kind": None, "frames": None}, r"meta.json: missing keys 'kind', 'frames'"),
 ])
 def test_bad_meta_values(rec, change, message):

@@ -22,7 +22,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from tracker.calibration import BoardSpec, SessionOptions
 from tracker.calibration.board import CHARUCO_DICTS
-from tracker.calibration.coverage import PARAM_NAMES
+from tracker.calibration.coverage import PARAM_NAMES, outer_corners
 from tracker.calibration.session import Reason
 from tracker.calibration.solve import hfov_deg
 from tracker.config import rig_calibration_path
@@ -51,6 +51,7 @@ class _ImagePane(pg.GraphicsLayoutWidget):
         super().__init__(parent)
         self.setBackground("#202020")
         self.boxes, self.images, self.points, self.outlines, self.history = [], [], [], [], []
+        self._labels: list[pg.TextItem] = []
         for i, t in enumerate(titles):
             vb = self.addViewBox(row=0, col=i)
             vb.setAspectLocked(True)
@@ -72,7 +73,7 @@ class _ImagePane(pg.GraphicsLayoutWidget):
             self.points.append(pts)
             self.outlines.append(outline)
             self.history.append(hist)
-            self._labels = getattr(self, "_labels", []) + [label]
+            self._labels.append(label)
         self._shape: list[tuple[int, int] | None] = [None] * len(titles)
 
     def show_image(self, i: int, img: np.ndarray) -> None:
@@ -163,6 +164,7 @@ class CapturePage(QtWidgets.QWidget):
 
     def __init__(self, parent=None) -> None:
         super().__init__(parent)
+        self.board = DEFAULT_BOARD  # for drawing the detected board's outline
         lay = QtWidgets.QHBoxLayout(self)
         self.views = _ImagePane(("left", "right"))
         lay.addWidget(self.views, 1)
@@ -222,10 +224,8 @@ class CapturePage(QtWidgets.QWidget):
             for i, d in enumerate((v.left, v.right)):
                 outline = None
                 if d.found:
-                    from tracker.calibration.coverage import outer_corners
-
                     try:
-                        outline = outer_corners(d.corners, d.ids, self._board)
+                        outline = outer_corners(d.corners, d.ids, u.board or self.board)
                     except ValueError:
                         outline = None
                 self.views.show_corners(i, d.corners if d.found else None, colour, outline)
@@ -238,8 +238,6 @@ class CapturePage(QtWidgets.QWidget):
         self.hint.setText(u.hint)
         self.missing.setText("" if u.ready else "Before calibrating: " + "; ".join(u.problems))
         self.calibrate_button.setEnabled(bool(u.ready) and not self.progress.isVisible())
-
-    _board: BoardSpec = DEFAULT_BOARD
 
 
 class ResultsPage(QtWidgets.QWidget):
@@ -444,6 +442,7 @@ class CalibrationWizard(QtWidgets.QWidget):
         self.worker: CalibrationWorker | None = None
         self.outcome: SolveOutcome | None = None
         self._last_seq = -1
+        self._saved_path: Path | None = None
         board = board or DEFAULT_BOARD
 
         lay = QtWidgets.QVBoxLayout(self)
@@ -491,7 +490,7 @@ class CalibrationWizard(QtWidgets.QWidget):
 
         self.stack = QtWidgets.QStackedWidget()
         self.capture = CapturePage()
-        self.capture._board = board
+        self.capture.board = board
         self.results = ResultsPage()
         self.stack.addWidget(self.capture)
         self.stack.addWidget(self.results)
@@ -528,7 +527,7 @@ class CalibrationWizard(QtWidgets.QWidget):
         if b == self._board:
             return
         self._board = b
-        self.capture._board = b
+        self.capture.board = b
         if self.worker is not None:
             self.worker.set_board(b)
         self.stack.setCurrentWidget(self.capture)
@@ -546,7 +545,7 @@ class CalibrationWizard(QtWidgets.QWidget):
             self._set_status(exc.message, error=True)
             return
         self._board = board
-        self.capture._board = board
+        self.capture.board = board
         self.shutdown()
         self.stack.setCurrentWidget(self.capture)
         self.worker = CalibrationWorker(spec, board, self.options, feed_factory=self._feed_factory,
@@ -609,7 +608,10 @@ class CalibrationWizard(QtWidgets.QWidget):
         """Throw the calibration and the captured views away; start capturing again."""
         self._reset()
         self.stack.setCurrentWidget(self.capture)
-        self._set_status("Calibration discarded; nothing was saved.")
+        if self._saved_path is None:
+            self._set_status("Calibration discarded; nothing was saved.")
+        else:
+            self._set_status(f"Views discarded; the calibration saved earlier stays in {self._saved_path}.")
 
     def output_path(self) -> Path:
         return self._output_path or rig_calibration_path()
@@ -630,6 +632,7 @@ class CalibrationWizard(QtWidgets.QWidget):
         except (OSError, BodydeskError) as exc:
             self._set_status(f"{path}: could not save the calibration ({exc})", error=True)
             return None
+        self._saved_path = path
         self.results.saved.setText(f"Saved to {path}")
         self._set_status(f"Saved the rig calibration to {path}; the stereo source uses it from now on.")
         self.saved.emit(str(path))

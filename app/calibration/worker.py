@@ -54,6 +54,7 @@ class LiveUpdate:
     depth: DepthCheck | None = None  # results mode: board distance from its size vs stereo
     depth_note: str = ""
     outlines: tuple[np.ndarray, ...] = ()  # (4, 2) left-image outline of each captured view
+    board: BoardSpec | None = None  # the board the detections are of
 
 
 @dataclass(frozen=True)
@@ -194,7 +195,7 @@ class CalibrationWorker(QtCore.QObject):
                     mode, maps = "capture", None
                 elif kind == "board":
                     session = CalibrationSession(cmd[1], self._options)
-                    mode, maps, last_frame = "capture", None, None
+                    mode, maps, last_frame, outlines = "capture", None, None, ()
             if self._stop.is_set():
                 break
             t0 = time.monotonic()
@@ -217,12 +218,13 @@ class CalibrationWorker(QtCore.QObject):
                                                    session.board) for c in session.captured)
                 upd = LiveUpdate(seq, frame.left, frame.right, frame.name, v, cl, cr,
                                  session.n_views, v.ready, tuple(session.problems()), v.hint,
-                                 outlines=outlines)
+                                 outlines=outlines, board=session.board)
             else:
                 cal = session.solution.calibration
                 rect, depth, note = self._results_view(cal, frame, dl, dr, maps, session.board)
                 upd = LiveUpdate(seq, frame.left, frame.right, frame.name, None, cl, cr,
-                                 session.n_views, True, (), "", rect, depth, note)
+                                 session.n_views, True, (), "", rect, depth, note,
+                                 board=session.board)
             seq += 1
             with self._lock:
                 self._latest = upd

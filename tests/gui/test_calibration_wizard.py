@@ -154,6 +154,13 @@ def test_rejections_are_shown_with_their_reason(make_wizard, qtbot):
     assert not w.capture.calibrate_button.isEnabled()
     assert "too few views" in w.capture.missing.text()
     assert w.capture.hint.text()
+    # another board clears the captured views
+    w.cols.setValue(8)
+    w.cols.editingFinished.emit()
+    assert "8x6 chessboard" in w.status.text()
+    push(sharp, 2)
+    qtbot.waitUntil(lambda: w.worker.latest() is not None and w.worker.latest().n_views == 0
+                    and w.capture.count.text() == "Views: 0", timeout=20_000)
 
 
 def test_bad_source_is_reported_not_raised(make_wizard, qtbot, tmp_path):
@@ -172,3 +179,36 @@ def test_open_wizard_from_a_menu(qtbot):
     w.open_source()  # no source typed: a message, no crash
     assert "Type a source" in w.status.text()
     w.close()
+
+
+def test_refused_calibration_needs_an_explicit_tick_to_save(make_wizard, qtbot, user_dirs):
+    """The results page of a solution the checks refuse: Save stays off until the user ticks
+    'save despite the problems', and the file then records why it was refused."""
+    from app.calibration.worker import SolveOutcome
+    from tracker.calibration import StereoView, detect, solve
+
+    board = BoardSpec(9, 6, 0.025)
+    rig = SyntheticRig()
+    rng = np.random.default_rng(9)
+    views = []
+    for k, pose in enumerate(default_poses(8, rng, board, rig)):
+        li, ri, _, _ = render_stereo(board, rig, *pose, rng)
+        views.append(StereoView(f"v{k}", detect(li, board), detect(ri, board)))
+    sol = solve(views, board)
+    w = make_wizard()
+    w._solved(SolveOutcome(sol, ("too few views: 8 with the board in both images, at least 10 "
+                                 "needed",), ()))
+    assert w.stack.currentWidget() is w.results
+    assert "too few views" in w.results.problems.text()
+    assert not w.results.save_button.isEnabled()
+    assert w.results.force.isVisible()
+    w.results.force.setChecked(True)
+    assert w.results.save_button.isEnabled()
+    with qtbot.waitSignal(w.saved, timeout=5_000) as blocker:
+        qtbot.mouseClick(w.results.save_button, QtCore.Qt.MouseButton.LeftButton)
+    cal = Calibration.load(blocker.args[0])
+    assert "too few views" in cal.meta["forced"]
+    assert blocker.args[0] == str(user_dirs[0] / "rig" / "calib.yaml")
+    # Discard goes back to capturing
+    qtbot.mouseClick(w.results.discard_button, QtCore.Qt.MouseButton.LeftButton)
+    assert w.stack.currentWidget() is w.capture and "saved earlier stays" in w.status.text()

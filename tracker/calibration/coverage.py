@@ -140,6 +140,7 @@ def coverage(params: np.ndarray, options: CoverageOptions = CoverageOptions()) -
     ix = np.clip((p[:, 0] * g).astype(int), 0, g - 1)
     iy = np.clip((p[:, 1] * g).astype(int), 0, g - 1)
     np.add.at(cells, (iy, ix), 1)
+    cells.flags.writeable = False  # a Coverage is handed across threads
     return Coverage(tuple(float(v) for v in lo), tuple(float(v) for v in hi),
                     tuple(float(v) for v in prog), tuple(options.required), cells, len(p))
 

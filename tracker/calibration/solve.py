@@ -47,6 +47,7 @@ class SolveOptions:
     max_iterations: int = 100
     epsilon: float = 1e-7
     min_views: int = 3  # below this nothing can be solved at all
+    min_shared_corners: int = 6  # corners seen by both cameras for a view to count
 
     def __post_init__(self) -> None:
         if not (-1.0 <= self.rectify_alpha <= 1.0):
@@ -55,6 +56,8 @@ class SolveOptions:
             raise ValueError("outlier_factor must exceed 1 and outlier_min_px be >= 0")
         if self.max_iterations < 1 or self.epsilon <= 0 or self.min_views < 3:
             raise ValueError("max_iterations >= 1, epsilon > 0 and min_views >= 3 are required")
+        if self.min_shared_corners < 4:
+            raise ValueError("min_shared_corners must be at least 4")
 
 
 @dataclass(frozen=True)
@@ -172,7 +175,7 @@ def solve(views: Sequence[StereoView], board: BoardSpec, options: SolveOptions =
         if progress is not None:
             progress(f, msg)
 
-    views = [v for v in views if len(common(v.left, v.right)[0]) >= 6]
+    views = [v for v in views if len(common(v.left, v.right)[0]) >= options.min_shared_corners]
     if len(views) < options.min_views:
         raise InputError(f"only {len(views)} view(s) with the board found in both images; "
                          f"at least {options.min_views} are needed to solve anything")

@@ -25,7 +25,7 @@ from .appearance import Look, sample_look
 from .body import POSE_CHANNELS, BodyDims, Skeleton, pose_skeleton
 from .camera import VirtualCamera
 from .geometry import rot_x, rot_z
-from .render import Lighting, PersonLayer, composite, render_people
+from .render import Lighting, PersonLayer, render_people
 from .room import Room, build_room, render_room
 from .scenarios import SCENARIOS, Plan, Stage, build_plan, check_scenario
 from .sensor import ColorSensor, DepthSensor
@@ -77,6 +77,58 @@ class _View:
         self.footprint = fp
         self.light: Lighting | None = None
         self.sensor: ColorSensor | None = None
+        self.cache_key = None
+        self.cache_full = self.cache_sig = None
+
+    def prepare_color(self) -> None:
+        """Blur and vignette the static room once (after the sensor exists)."""
+        o = self.sensor.o
+        raw = self.cam.to_raw(self.bg_color)
+        bv = cv2.GaussianBlur(raw, (0, 0), o.blur_sigma) if o.blur_sigma > 0 else raw.copy()
+        self.bg_bv = bv * self.sensor.vignette
+        self.blur_margin = int(math.ceil(3 * o.blur_sigma)) + 1
+
+    def prepare_depth(self, ds: DepthSensor) -> None:
+        o = ds.o
+        z = self.bg_z
+        self.kz2_bg = (np.float32(o.noise_k) * z * z).astype(np.float32)
+        self.static_bad = ds.shadow(z) | (z < o.min_range) | (z > o.max_range)
+        self.thr_bg = np.where(ds.edges(z), np.float32(o.edge_hole_prob),
+                               self.bg_dropout + np.float32(o.dropout_prob)).astype(np.float32)
+        fb = self.cam.fx * o.projector_baseline
+        self.shadow_reach = int(math.ceil(fb * (1 / o.min_range - 1 / o.max_range)))
+
+    def raw_bbox_of_canvas(self, u0: int, v0: int, u1: int, v1: int) -> tuple[int, int, int, int] | None:
+        """Raw-image box of the pixels whose canvas position falls in the canvas box."""
+        cam = self.cam
+        # the box's outline mapped to raw pixels bounds the raw image of its inside
+        nu, nv = max((u1 - u0) // 4, 2), max((v1 - v0) // 4, 2)
+        tu, tv = np.linspace(u0, u1, nu), np.linspace(v0, v1, nv)
+        us = np.concatenate([tu, tu, np.full(nv, float(u0)), np.full(nv, float(u1))])
+        vs = np.concatenate([np.full(nu, float(v0)), np.full(nu, float(v1)), tv, tv])
+        raw = cam.canvas_to_raw(us, vs)
+        x0, y0 = np.floor(raw.min(axis=0)).astype(int) - 2
+        x1, y1 = np.ceil(raw.max(axis=0)).astype(int) + 3
+        x0, y0 = max(x0, 0), max(y0, 0)
+        x1, y1 = min(x1, cam.width), min(y1, cam.height)
+        if x0 >= x1 or y0 >= y1:
+            return None
+        return int(x0), int(y0), int(x1), int(y1)
+
+
+def composite_into(patch: np.ndarray, bgz: np.ndarray, C: tuple[int, int, int, int],
+                   layer: PersonLayer) -> None:
+    """Paint ``layer`` into ``patch`` (the canvas rectangle ``C``) where it is nearer than the room."""
+    cu0, cv0, cu1, cv1 = C
+    u0, v0, u1, v1 = layer.roi
+    a0, b0 = max(u0, cu0), max(v0, cv0)
+    a1, b1 = min(u1, cu1), min(v1, cv1)
+    if a0 >= a1 or b0 >= b1:
+        return
+    lz = layer.z[b0 - v0:b1 - v0, a0 - u0:a1 - u0]
+    m = lz < bgz[b0 - cv0:b1 - cv0, a0 - cu0:a1 - cu0]
+    np.copyto(patch[b0 - cv0:b1 - cv0, a0 - cu0:a1 - cu0],
+              layer.color[b0 - v0:b1 - v0, a0 - u0:a1 - u0], where=m[..., None])
 
 
 def _interp(ch: dict[str, np.ndarray], f: float) -> dict[str, float]:
@@ -147,13 +199,13 @@ class SyntheticSource(Source):
             v.light = Lighting(light_pos=lp, power=self.room.light_power, ambient=self.room.ambient, up=up)
             rng_s = np.random.default_rng([self.seed, sidx, 7003 + k])
             v.sensor = ColorSensor(self.width, self.height, wb * (1 + 0.02 * k) * exposure, rng_s)
+            v.prepare_color()
         self.depth_sensor = None
         if kind == "rgbd":
             v = self.views[0]
             self.depth_sensor = DepthSensor(v.cam.fx, self.width, self.height,
                                             np.random.default_rng([self.seed, sidx, 7010]))
-            self._room_shadow = self.depth_sensor.shadow(v.bg_z)
-            self._room_edges = self.depth_sensor.edges(v.bg_z)
+            v.prepare_depth(self.depth_sensor)
         self.calibration = self._calibration(intrinsics)
         spec = f"synthetic:{scenario}"
         desc = (f"synthetic scenario '{scenario}' ({kind}, seed {self.seed}"
@@ -302,38 +354,22 @@ class SyntheticSource(Source):
         main, other = self._skeletons(float(i))
         times = self._subsamples(i, main)
         sk_at = {float(i): (main, other)}
+        for t in times:
+            if t not in sk_at:
+                sk_at[t] = self._skeletons(t)
+        gain = 1.0 if self.plan.gain is None else float(self.plan.gain[i])
+        tint = None if self.plan.tint is None else np.asarray(self.plan.tint[i], np.float32)
+        ramp = None if self.plan.ramp is None else float(self.plan.ramp[i])
         images = []
         depth = None
         gt_layer = None
         for k, view in enumerate(self.views):
-            acc = None
-            zc = None
-            for t in times:
-                skels = sk_at.get(t)
-                if skels is None:
-                    skels = sk_at[t] = self._skeletons(t)
-                layer = self._layer(view, k, skels)
-                col = view.bg_color.copy() if layer.roi is not None else view.bg_color
-                z = view.bg_z.copy() if (k == 0 and self.kind == "rgbd") else None
-                if layer.roi is not None:
-                    composite(view.bg_color, view.bg_z, layer, col, z)
-                acc = col if acc is None else acc + col
-                if t == times[len(times) // 2]:
-                    zc = z
-                if k == 0 and abs(t - i) < 1e-9:
-                    gt_layer = layer
-            if len(times) > 1:
-                acc = acc * np.float32(1.0 / len(times))
-            raw = view.cam.to_raw(acc)
-            gain = 1.0 if self.plan.gain is None else float(self.plan.gain[i])
-            tint = None if self.plan.tint is None else self.plan.tint[i]
-            ramp = None
-            if self.plan.ramp is not None and abs(self.plan.ramp[i]) > 1e-3:
-                x = np.linspace(-1, 1, self.width, dtype=np.float32)
-                ramp = np.broadcast_to(1 + np.float32(self.plan.ramp[i]) * x, (self.height, self.width))
-            images.append(view.sensor.capture(raw, rng, gain, tint, ramp))
+            layers = [self._layer(view, k, sk_at[t]) for t in times]
+            if k == 0:
+                gt_layer = layers[times.index(float(i))] if float(i) in times else None
+            images.append(self._capture_color(view, layers, rng, gain, tint, ramp))
             if k == 0 and self.kind == "rgbd":
-                depth = self._depth(zc if zc is not None else view.bg_z, view, rng)
+                depth = self._capture_depth(view, layers[len(layers) // 2], rng)
         if gt_layer is None:
             gt_layer = self._layer(self.views[0], 0, (main, other))
         self._gt_cache[i] = self._ground_truth(i, main, gt_layer)
@@ -342,25 +378,130 @@ class SyntheticSource(Source):
         return Frame(index=i, t=i / FPS, color=images[0], depth=depth,
                      right=images[1] if self.kind == "stereo" else None)
 
-    def _depth(self, z: np.ndarray, view: _View, rng: np.random.Generator) -> np.ndarray:
+    # ------------------------------------------------------------------ sensors
+    def _ramp(self, ramp: float | None) -> np.ndarray | None:
+        if ramp is None or abs(ramp) < 1e-3:
+            return None
+        x = np.linspace(-1, 1, self.width, dtype=np.float32)
+        return (1 + np.float32(ramp) * x)[None, :]
+
+    def _capture_color(self, view: _View, layers: list[PersonLayer], rng: np.random.Generator,
+                       gain: float, tint: np.ndarray | None, ramp: float | None) -> np.ndarray:
+        """The static room's pre-blurred raw image, with only the people's region redone."""
+        sen = view.sensor
+        o = sen.o
+        g = sen.wb * np.float32(gain * o.exposure)
+        if tint is not None:
+            g = g * tint
+        rp = self._ramp(ramp)
+        key = (tuple(np.round(g, 7)), None if rp is None else round(float(ramp), 7))
+        if view.cache_key != key:
+            full = view.bg_bv * g[None, None, :]
+            if rp is not None:
+                full *= rp[..., None]
+            sig = full * np.float32(o.shot_noise)
+            sig += np.float32(o.read_noise ** 2)
+            cv2.sqrt(sig, sig)
+            view.cache_key, view.cache_full, view.cache_sig = key, full, sig
+        img = view.cache_full.copy()
+        sig = view.cache_sig
+        rois = [ly.roi for ly in layers if ly.roi is not None]
+        if rois:
+            u0 = min(r[0] for r in rois)
+            v0 = min(r[1] for r in rois)
+            u1 = max(r[2] for r in rois)
+            v1 = max(r[3] for r in rois)
+            cam = view.cam
+            m = view.blur_margin
+            # the raw pixels that see the people's canvas region (plus the blur's reach)
+            if cam.map_x is None:
+                R = (max(u0 - m, 0), max(v0 - m, 0), min(u1 + m, cam.width), min(v1 + m, cam.height))
+            else:
+                hit = view.raw_bbox_of_canvas(u0, v0, u1, v1)
+                if hit is None:
+                    R = None
+                else:
+                    R = (max(hit[0] - m, 0), max(hit[1] - m, 0), min(hit[2] + m, cam.width),
+                         min(hit[3] + m, cam.height))
+            if R is not None:
+                ru0, rv0, ru1, rv1 = R
+                if cam.map_x is None:
+                    C = R
+                else:
+                    mx = cam.map_x[rv0:rv1, ru0:ru1]
+                    my = cam.map_y[rv0:rv1, ru0:ru1]
+                    C = (max(int(mx.min()) - 1, 0), max(int(my.min()) - 1, 0),
+                         min(int(mx.max()) + 3, cam.cw), min(int(my.max()) + 3, cam.ch))
+                cu0, cv0, cu1, cv1 = C
+                bgc = view.bg_color[cv0:cv1, cu0:cu1]
+                bgz = view.bg_z[cv0:cv1, cu0:cu1]
+                acc = None
+                for ly in layers:
+                    patch = bgc.copy()
+                    if ly.roi is not None:
+                        composite_into(patch, bgz, C, ly)
+                    acc = patch if acc is None else acc + patch
+                if len(layers) > 1:
+                    acc *= np.float32(1.0 / len(layers))
+                if cam.map_x is not None:
+                    acc = cv2.remap(acc, mx - np.float32(cu0), my - np.float32(cv0), cv2.INTER_LINEAR,
+                                    borderMode=cv2.BORDER_REPLICATE)
+                if o.blur_sigma > 0:
+                    acc = cv2.GaussianBlur(acc, (0, 0), o.blur_sigma)
+                # keep the interior the blur saw completely (or the image border)
+                iu0 = ru0 if ru0 == 0 else ru0 + m
+                iv0 = rv0 if rv0 == 0 else rv0 + m
+                iu1 = ru1 if ru1 == cam.width else ru1 - m
+                iv1 = rv1 if rv1 == cam.height else rv1 - m
+                if iu1 > iu0 and iv1 > iv0:
+                    part = acc[iv0 - rv0:iv1 - rv0, iu0 - ru0:iu1 - ru0]
+                    part *= sen.vignette[iv0:iv1, iu0:iu1]
+                    part *= g[None, None, :]
+                    if rp is not None:
+                        part *= rp[:, iu0:iu1, None]
+                    img[iv0:iv1, iu0:iu1] = part
+                    ps = part * np.float32(o.shot_noise)
+                    ps += np.float32(o.read_noise ** 2)
+                    cv2.sqrt(ps, ps)
+                    sig = sig.copy()
+                    sig[iv0:iv1, iu0:iu1] = ps
+        noise = sig * sen.noise.draw(rng)
+        img += noise
+        np.maximum(img, 0, out=img)
+        cv2.pow(img, 1 / 2.2, img)
+        return cv2.convertScaleAbs(img, alpha=255.0)
+
+    def _capture_depth(self, view: _View, layer: PersonLayer, rng: np.random.Generator) -> np.ndarray:
         ds = self.depth_sensor
-        u = ds.uniform.draw(rng)
-        holes = self._room_shadow | (self._room_edges & (u < ds.o.edge_hole_prob))
-        changed = z != view.bg_z
-        if changed.any():
-            rows = np.nonzero(changed.any(axis=1))[0]
-            cols = np.nonzero(changed.any(axis=0))[0]
-            fb = view.cam.fx * ds.o.projector_baseline
-            wmax = int(math.ceil(fb * (1 / ds.o.min_range - 1 / ds.o.max_range)))
-            r0, r1 = max(rows[0] - 2, 0), min(rows[-1] + 3, z.shape[0])
-            c0, c1 = max(cols[0] - wmax - 2, 0), min(cols[-1] + 3, z.shape[1])
-            sub = z[r0:r1, c0:c1]
-            e = ds.edges(sub) & (u[r0:r1, c0:c1] < ds.o.edge_hole_prob)
-            holes[r0:r1, c0:c1] = ds.shadow(sub) | e
-        dropout = view.bg_dropout
-        if changed.any():
-            dropout = np.where(changed, np.float32(0.0), dropout)
-        return ds.capture(z, holes, dropout, rng, self.o.depth_scale)
+        o = ds.o
+        N = ds.noise.draw(rng)
+        U = ds.uniform.draw(rng)
+        noisy = view.kz2_bg * N
+        noisy += view.bg_z
+        bad = view.static_bad | (U < view.thr_bg)
+        if layer.roi is not None:
+            u0, v0, u1, v1 = layer.roi
+            m = layer.z < view.bg_z[v0:v1, u0:u1]
+            if m.any():
+                r0, r1 = max(v0 - 2, 0), min(v1 + 2, self.height)
+                c0, c1 = max(u0 - view.shadow_reach - 2, 0), min(u1 + 2, self.width)
+                z = view.bg_z[r0:r1, c0:c1].copy()
+                pm = np.zeros(z.shape, bool)
+                pm[v0 - r0:v1 - r0, u0 - c0:u1 - c0] = m
+                z[pm] = layer.z[m]
+                n = N[r0:r1, c0:c1]
+                noisy[r0:r1, c0:c1] = z + np.float32(o.noise_k) * z * z * n
+                edges = ds.edges(z)
+                thr = np.where(edges, np.float32(o.edge_hole_prob),
+                               np.where(pm, np.float32(o.dropout_prob), view.thr_bg[r0:r1, c0:c1]))
+                bad[r0:r1, c0:c1] = (ds.shadow(z) | (U[r0:r1, c0:c1] < thr) | (z < o.min_range)
+                                     | (z > o.max_range))
+        noisy *= np.float32(1.0 / self.o.depth_scale)
+        noisy += np.float32(0.5)
+        np.clip(noisy, 0, 65535, out=noisy)
+        d = noisy.astype(np.uint16)
+        d[bad] = 0
+        return d
 
     # ------------------------------------------------------------------ ground truth
     def _ground_truth(self, i: int, main: Skeleton | None, layer: PersonLayer) -> GroundTruthFrame:

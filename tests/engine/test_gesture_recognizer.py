@@ -300,3 +300,37 @@ def test_one_euro_filter_reduces_jitter_and_reports_its_lag():
     for ti in t[150:]:
         f2(np.array([(ti - t[150]) * 0.5]), ti)
     assert f2.lag_s < f.lag_s  # a higher cutoff lags less
+
+
+def test_signing_like_hands_in_front_do_not_engage():
+    """Both hands held in front of the chest (signing, gesturing while talking): no engage."""
+    s = Script()
+    s.move(0.7, left=s.body.front("left"), right=s.body.front("right")).hold(2.0)
+    s.shift(0.4, right=[0.36, 0, 0]).hold(1.0)
+    events, rec = run(s)
+    assert not rec.engaged and events == []
+
+
+def test_reset_and_the_live_channel():
+    from tracker.gestures import live
+
+    ch = live.enable()
+    try:
+        rec = GestureRecognizer()
+        s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+        samples = s.samples(0.005, np.random.default_rng(4))
+        for smp in samples[:45]:
+            rec.process_sample(smp)
+        st = ch.latest()
+        assert st.frame_index == 44 and st.engagement.engaged
+        ch.send("lock", True)
+        ch.send("options", GestureOptions(swipe_distance=0.5))
+        for smp in samples[45:]:
+            rec.process_sample(smp)
+        assert ch.latest().engagement.locked and rec.options.swipe_distance == 0.5
+        seq, evs = ch.events_since(0)
+        assert [e.name for e in evs] == ["engage"] and seq == 1
+        rec.reset()
+        assert not rec.engaged and rec.engagement.locked
+    finally:
+        live.disable()

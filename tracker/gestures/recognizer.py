@@ -177,7 +177,13 @@ class GestureRecognizer:
     """Recognises gestures frame by frame; see the module documentation."""
 
     def __init__(self, options: GestureOptions | None = None) -> None:
+        from . import live
+
         self.options = options or GestureOptions()
+        self._live = live.channel()  # the GUI's panel, when it is on
+        self._init_state()
+
+    def _init_state(self) -> None:
         self._hands = {h: _Hand(h, OneEuroFilter(self.options.smoothing)) for h in HANDS}
         self._pair: deque = deque()  # (t, left xyz, right xyz)
         self._two_busy = False
@@ -202,6 +208,13 @@ class GestureRecognizer:
         self._engage_hand: str | None = None
 
     # ------------------------------------------------------------------ control (engine thread)
+    def reset(self) -> None:
+        """Forget every motion and the engagement (e.g. after the tracker was reset)."""
+        locked, pointer = self._locked, self._pointer_active
+        self._init_state()
+        self.set_locked(locked)
+        self.set_pointer_mode(pointer)
+
     def set_options(self, options: GestureOptions) -> None:
         """Replace the thresholds; filters keep their state but use the new parameters."""
         self.options = options
@@ -250,7 +263,32 @@ class GestureRecognizer:
         return self.process_sample(
             BodySample.from_track_result(result, self.options.min_confidence))
 
+    def _apply_commands(self) -> None:
+        for cmd, value in self._live.drain():  # type: ignore[union-attr]
+            if cmd == "options":
+                self.set_options(value)
+            elif cmd == "lock":
+                if value is None:
+                    self.toggle_lock()
+                else:
+                    self.set_locked(bool(value))
+            elif cmd == "pointer":
+                self.set_pointer_mode(bool(value))
+            elif cmd == "reset":
+                self.reset()
+
     def process_sample(self, s: BodySample) -> tuple[GestureEvent, ...]:
+        if self._live is None:
+            return self._process(s)
+        self._apply_commands()
+        events = self._process(s)
+        from .live import LiveState
+
+        self._live.publish(LiveState(s.frame_index, self.engagement, self.pointer,
+                                     self.options), events)
+        return events
+
+    def _process(self, s: BodySample) -> tuple[GestureEvent, ...]:
         o = self.options
         self.transitions = []
         torso, head = s.get("torso"), s.get("head")

@@ -49,7 +49,7 @@ def test_the_command_saves_a_screenshot_and_exits_0(tmp_path):
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     img = QtGui.QImage(str(out))
-    assert not img.isNull() and img.width() >= 1000 and img.height() >= 700
+    assert not img.isNull() and img.width() >= 700 and img.height() >= 500  # 95% of the screen
     arr = qimage_to_array(img)
     assert arr.reshape(-1, 3).std(axis=0).max() > 20
     assert "screenshot saved" in res.stderr

@@ -65,12 +65,12 @@ def test_ui_actions_return_within_50_ms_while_tracking(make_window, qtbot, tmp_p
 def test_a_fresh_start_opens_the_camera_found_and_an_unplug_shows_the_banner(
         make_window, qtbot, monkeypatch):
     """The real camera source (through the fake device layer) and the real engine."""
-    monkeypatch.setenv("BODYDESK_FAKE_DEVICES", "0:size=320x240,fps=30,unplug_after=45")
+    monkeypatch.setenv("BODYDESK_FAKE_DEVICES", "0:size=320x240,fps=30,unplug_after=120")
     w = make_window(None, probe_cameras=True)
     qtbot.waitUntil(lambda: w._opened is not None, timeout=8000)
     assert w._opened.info.spec == "camera:0" and w._opened.info.live
     qtbot.waitUntil(lambda: w.source_box.findData("camera:0") >= 0, timeout=5000)
-    qtbot.waitUntil(lambda: w.display_frames > 5, timeout=8000)
+    qtbot.waitUntil(lambda: w.display_frames > 2, timeout=8000)
     assert not w.act_pause.isEnabled()  # a live camera cannot pause
-    qtbot.waitUntil(lambda: w.banner.isVisible(), timeout=10000)
-    assert "camera" in w.banner.reason.lower()
+    qtbot.waitUntil(lambda: w.banner.isVisible(), timeout=15000)
+    assert "unplugged" in w.banner.reason

@@ -93,6 +93,7 @@ def test_ximea_rig_meets_the_bars(ximea_run, shared_data):
     assert (tmp / "ros" / "left.yaml").is_file() and (tmp / "ros" / "right.yaml").is_file()
 
 
+@pytest.mark.slow
 def test_ximea_outliers_flagged_and_dropped(ximea_run, shared_data, tmp_path, capsys):
     rc, out, _ = ximea_run
     flagged = [ln.split()[0] for ln in out.splitlines() if ln.endswith("<- outlier")]

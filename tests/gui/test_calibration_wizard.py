@@ -58,6 +58,7 @@ class QueueFeed:
         pass
 
 
+@pytest.mark.slow
 def test_capture_calibrate_drop_and_save(make_wizard, qtbot, shared_data, user_dirs):
     cfg, _ = user_dirs
     w = make_wizard(str(shared_data / XIMEA))

@@ -116,3 +116,53 @@ def test_tokens(tmp_path, monkeypatch):
     assert load_or_create_token(p) == "from-the-environment-123"
     with pytest.raises(ConfigError):
         EventServer("short")
+
+
+def test_bodydesk_serve_streams_a_recorded_swipe_to_the_example_client(tmp_path):
+    """bodydesk serve on a track file + docs/examples/event_client.py, both as subprocesses."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import numpy as np
+
+    from tracker.gestures.synthetic import Script
+    from tracker.types import JOINTS, JointEstimate, Status, TrackResult
+
+    root = Path(__file__).resolve().parents[2]
+    track = tmp_path / "t.jsonl"
+    s = Script().hold(2.0).engage("right").stroke("swipe_left", "right", 0.36)
+    with open(track, "w") as fh:
+        for smp in s.samples(0.005, np.random.default_rng(3)):
+            j = {n: JointEstimate((0.0, 0.0), tuple(smp.get(n)), 0.9) for n in JOINTS}
+            fh.write(json.dumps(TrackResult(smp.frame_index, smp.t, Status.TRACKING, j)
+                                .frame_json()) + "\n")
+    import socket
+    with socket.socket() as so:
+        so.bind(("127.0.0.1", 0))
+        port = so.getsockname()[1]
+    env = dict(os.environ, BODYDESK_SERVER_TOKEN=TOKEN, BODYDESK_CONFIG_DIR=str(tmp_path))
+    srv = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", str(track), "--port",
+                            str(port), "--realtime"], cwd=root, env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        import select
+        ready, _, _ = select.select([srv.stderr], [], [], 30)
+        assert ready, "bodydesk serve did not start within 30 s"
+        first = srv.stderr.readline()
+        assert "streaming on ws://127.0.0.1:" in first, first
+        # the first 2 s of the track are a person standing still: time for the client to join
+        cli = subprocess.run([sys.executable, str(root / "docs/examples/event_client.py"),
+                              "--port", str(port), "--count", "2"], cwd=root, env=env,
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        try:
+            srv.wait(timeout=60)
+        finally:
+            if srv.poll() is None:
+                srv.kill()
+    err = srv.stderr.read()
+    assert cli.returncode == 0, cli.stdout + cli.stderr + err
+    assert "engage" in cli.stdout and "swipe_left   right" in cli.stdout, cli.stdout
+    assert srv.returncode == 0, err

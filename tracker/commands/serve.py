@@ -1,0 +1,64 @@
+"""``bodydesk serve SOURCE``: stream gesture events (and optionally the pose) on a local WebSocket.
+
+Binds to 127.0.0.1 only and requires the token printed at start (also in
+``~/.config/bodydesk/server-token`` or ``$BODYDESK_SERVER_TOKEN``). Performs no desktop actions
+unless ``--actions`` is given (then like ``bodydesk gestures run``). See docs/event-stream.md.
+"""
+
+from __future__ import annotations
+
+import sys
+
+HELP = "stream gesture events on a local WebSocket (127.0.0.1, token required)"
+DESCRIPTION = __doc__.split("\n\n", 1)[1] if __doc__ else HELP
+
+
+def add_arguments(p) -> None:
+    p.add_argument("source", metavar="SOURCE",
+                   help="source spec (camera:0, a recording folder, synthetic:gestures, ...) or a "
+                        "tracker-output .jsonl file")
+    p.add_argument("--port", type=int, default=None, help="TCP port (default 8765; 0: any)")
+    p.add_argument("--pose", action="store_true",
+                   help="also send every frame's body pose (clients may ask with subscribe)")
+    p.add_argument("--profile", action="append", metavar="P",
+                   help="profile for --actions (default: the shipped profiles)")
+    p.add_argument("--actions", action="store_true",
+                   help="also perform the profile's desktop actions")
+    p.add_argument("--backend", choices=("pynput", "uinput", "log"),
+                   help="input backend for --actions")
+    p.add_argument("--kind", choices=("rgbd", "stereo", "mono"))
+    p.add_argument("--realtime", action="store_true", help="pace files at their frame rate")
+    p.add_argument("--frames", type=int, metavar="N", help="stop after N frames")
+
+
+def run(args) -> int:
+    from ..gestures.actions import ActionDispatcher
+    from ..gestures.inject import LogBackend, choose_backend_name, open_backend
+    from ..gestures.options import GestureOptions
+    from ..gestures.profiles import ProfileManager
+    from ..gestures.runner import GestureSession, pace, tracked_results
+    from ..gestures.server import DEFAULT_PORT, EventServer, load_or_create_token, token_path
+    from ..resources import resources_dir
+
+    token = load_or_create_token()
+    profiles = ProfileManager(args.profile or [str(resources_dir() / "profiles")],
+                              on_error=lambda m: print(f"bodydesk: {m}", file=sys.stderr))
+    backend = open_backend(choose_backend_name(args.backend)[0]) if args.actions else LogBackend()
+    server = EventServer(token, port=DEFAULT_PORT if args.port is None else args.port).start()
+    print(f"bodydesk: streaming on {server.url}; token: {token} (also in {token_path()})",
+          file=sys.stderr, flush=True)
+    n = 0
+    try:
+        session = GestureSession(profiles, ActionDispatcher(backend, profiles), GestureOptions(),
+                                 out=None, publish=server.broadcast, publish_pose=args.pose)
+        results = tracked_results(args.source, args.kind, args.realtime, args.frames)
+        if args.realtime and args.source.endswith(".jsonl"):
+            results = pace(results)
+        for res in results:
+            session.step(res)
+            n += 1
+    finally:
+        server.stop()
+        backend.close()
+    print(f"bodydesk: {n} frames, {session.events} gestures streamed", file=sys.stderr)
+    return 0

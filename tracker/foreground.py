@@ -6,8 +6,9 @@ background depth AND its colour deviates from the background Gaussian; the inter
 up by morphology. This module does that and adds what a desk user needs:
 
 - **Illumination.** Before the colour test the frame is divided by a robust global per-channel
-  gain (median ratio of frame to background over pixels believed to be background), so a lamp
-  switched on or an automatic white-balance step does not flood the mask. Background pixels then
+  gain field (median ratios of frame to background over pixels believed to be background,
+  globally and per tile of a coarse grid, interpolated), so a lamp switched on, a light from one
+  side or an automatic white-balance step does not flood the mask. Background pixels then
   adapt slowly (exponential forgetting of mean and variance), never where the person is.
 - **Hue without wrap-around or noise.** The colour Gaussian lives in the Cartesian form of the HSI
   cone, ``(S cos 2piH, S sin 2piH, I)``: hue is circular by construction, its weight vanishes with
@@ -46,7 +47,7 @@ __all__ = [
     "color_features",
     "color_deviation",
     "depth_decision",
-    "estimate_gains",
+    "estimate_gain_field",
     "push_pull_fill",
 ]
 
@@ -96,10 +97,15 @@ class ForegroundOptions:
 
     # illumination
     normalize_illumination: bool = True
-    #: the gain estimate uses every gain_sample_step-th pixel (row-major) of the processing
-    #: image that is believed background; it needs gain_min_samples of them; bounds of the gain
-    gain_sample_step: int = 9
+    #: gains are medians over a lattice of samples gain_sample_step processing pixels apart,
+    #: taken where the background is believed visible: one global gain (needs
+    #: gain_min_samples) and one per tile of a (columns, rows) grid (needs gain_min_tile_samples,
+    #: else the global one), interpolated bilinearly between tile centres, so a light from one
+    #: side is corrected too; (1, 1) gives a single global gain; gains are bounded by max_gain
+    gain_sample_step: int = 3
+    gain_tiles: tuple[int, int] = (4, 3)
     gain_min_samples: int = 100
+    gain_min_tile_samples: int = 25
     max_gain: float = 4.0
 
     # adaptation
@@ -134,7 +140,10 @@ class ForegroundOptions:
         need(self.min_sigma_chroma > 0 and self.min_sigma_intensity > 0,
              "minimum sigmas must be > 0")
         need(0.0 < self.dark_intensity < 1.0, "dark_intensity must be in (0, 1)")
-        need(self.gain_sample_step >= 1 and self.gain_min_samples >= 1, "gain sampling must be >= 1")
+        need(self.gain_sample_step >= 1 and self.gain_min_samples >= 1
+             and self.gain_min_tile_samples >= 1, "gain sampling must be >= 1")
+        need(len(self.gain_tiles) == 2 and min(self.gain_tiles) >= 1,
+             "gain_tiles must be two positive integers (columns, rows)")
         need(self.max_gain > 1.0, "max_gain must be > 1")
         need(0.0 <= self.adapt_rate <= 1.0 and 0.0 <= self.depth_adapt_rate <= 1.0,
              "adaptation rates must be in [0, 1]")
@@ -223,26 +232,49 @@ def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
     return measured, candidates, strong
 
 
-def estimate_gains(x: np.ndarray, bg_bgr: np.ndarray, sample: np.ndarray, min_samples: int,
-                   max_gain: float) -> np.ndarray:
-    """Robust global per-channel gain of frame ``x`` against background ``bg_bgr``.
+def _median_along_last(v: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Median over the last axis of ``v`` whose invalid entries are NaN (``n`` valid each)."""
+    srt = np.sort(v, axis=-1)  # NaN sort last
+    lo = np.clip((n - 1) // 2, 0, None)[..., None]
+    hi = np.clip(n // 2, 0, None)[..., None]
+    return 0.5 * (np.take_along_axis(srt, lo, -1) + np.take_along_axis(srt, hi, -1))[..., 0]
 
-    ``x``, ``bg_bgr``: (h, w, 3) float32 in 0..255; ``sample``: flat indices of the pixels to use
-    (already restricted to believed background). The gain is the median of ``x / bg`` per
-    channel over samples that are neither dark nor saturated, clipped to
-    ``[1/max_gain, max_gain]``; ones when fewer than ``min_samples`` samples qualify.
+
+def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
+                        tiles: tuple[int, int], min_samples: int, min_tile_samples: int,
+                        max_gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """Robust illumination gains of frame ``x`` against background ``bg_bgr``, per channel.
+
+    ``x``, ``bg_bgr``: (Ly, Lx, 3) float32 in 0..255, sampled on a regular lattice;
+    ``usable``: (Ly, Lx) bool, the samples believed to be background. ``tiles`` = (columns,
+    rows); Ly and Lx must be multiples of them. A sample counts when neither dark nor saturated.
+
+    Returns ``(global_gain (3,), tile_gains (rows, columns, 3))``: medians of ``x / bg`` over
+    all samples and per tile. Tiles with fewer than ``min_tile_samples`` samples take the global
+    gain; with fewer than ``min_samples`` samples overall every gain is 1. Gains are clipped
+    to ``[1/max_gain, max_gain]``.
     """
-    xs = x.reshape(-1, 3)[sample].T
-    bs = bg_bgr.reshape(-1, 3)[sample].T
-    ok = (bs[0] > 12) & (bs[1] > 12) & (bs[2] > 12) & (bs[0] < 243) & (bs[1] < 243) & \
-        (bs[2] < 243) & (xs[0] < 254) & (xs[1] < 254) & (xs[2] < 254)
+    tx, ty = tiles
+    b0, b1, b2 = bg_bgr[..., 0], bg_bgr[..., 1], bg_bgr[..., 2]
+    ok = usable & (b0 > 12) & (b1 > 12) & (b2 > 12) & (b0 < 243) & (b1 < 243) & (b2 < 243)
+    ok &= (x[..., 0] < 254) & (x[..., 1] < 254) & (x[..., 2] < 254)
     n = int(ok.sum())
+    ones = np.ones(3, np.float32)
     if n < min_samples:
-        return np.ones(3, np.float32)
-    r = xs[:, ok] / bs[:, ok]
-    k = n // 2
-    g = np.partition(r, k, axis=1)[:, k].astype(np.float32)
-    return np.clip(g, np.float32(1.0 / max_gain), np.float32(max_gain))
+        return ones, np.ones((ty, tx, 3), np.float32)
+    r = x / np.maximum(bg_bgr, np.float32(1.0))
+    r[~ok] = np.nan
+    ly, lx = ok.shape
+    g = _median_along_last(r.reshape(-1, 3).T, np.full(3, n))
+    g = np.clip(g, 1.0 / max_gain, max_gain).astype(np.float32)
+    if tx * ty == 1:
+        return g, g.reshape(1, 1, 3)
+    ky, kx = ly // ty, lx // tx
+    rt = r.reshape(ty, ky, tx, kx, 3).transpose(0, 2, 4, 1, 3).reshape(ty, tx, 3, ky * kx)
+    cnt = ok.reshape(ty, ky, tx, kx).sum(axis=(1, 3))
+    tg = _median_along_last(rt, np.broadcast_to(cnt[..., None], (ty, tx, 3)))
+    tg = np.where((cnt >= min_tile_samples)[..., None], tg, g[None, None, :])
+    return g, np.clip(tg, 1.0 / max_gain, max_gain).astype(np.float32)
 
 
 def push_pull_fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -310,7 +342,13 @@ class Foreground:
         pw = min(options.processing_width, self.width)
         self.pw = pw
         self.ph = max(1, int(round(self.height * pw / self.width)))
-        self._gain_idx = np.arange(0, self.pw * self.ph, options.gain_sample_step)
+        # the gain lattice: a whole number of samples per tile, spread over the image
+        tx, ty = options.gain_tiles
+        step = options.gain_sample_step
+        ly = max(ty, (self.ph // step) // ty * ty)
+        lx = max(tx, (self.pw // step) // tx * tx)
+        self._lat_y = ((np.arange(ly) + 0.5) * self.ph / ly).astype(np.intp)
+        self._lat_x = ((np.arange(lx) + 0.5) * self.pw / lx).astype(np.intp)
         self.relearn()
 
     # ------------------------------------------------------------------ state
@@ -340,6 +378,8 @@ class Foreground:
         self._exclude = np.zeros(shp, bool)  # previous frame's no-learn zone
         self._hinted = np.zeros(shp, bool)  # pixels the hint has covered at least once
         self._gains = np.ones(3, np.float32)
+        tx, ty = self.options.gain_tiles
+        self._gain_tiles = np.ones((ty, tx, 3), np.float32)
 
     @property
     def ready(self) -> bool:
@@ -349,6 +389,11 @@ class Foreground:
     def gains(self) -> np.ndarray:
         """The last global per-channel (B, G, R) illumination gain against the background."""
         return self._gains.copy()
+
+    @property
+    def tile_gains(self) -> np.ndarray:
+        """The last per-tile gains, (rows, columns, 3) BGR."""
+        return self._gain_tiles.copy()
 
     def known_mask(self) -> np.ndarray:
         """HxW bool (input resolution): pixels whose colour background is modelled (final or
@@ -407,11 +452,16 @@ class Foreground:
         color_vote = color_seen = None
         if use_color:
             if o.normalize_illumination and self._c_model.any():
-                idx = self._gain_idx
-                sample = idx[(self._c_model & ~self._exclude).ravel()[idx]]
-                self._gains = estimate_gains(x, self._bgr_mean, sample, o.gain_min_samples,
-                                             o.max_gain)
-                x = x * (1.0 / self._gains)
+                ix = np.ix_(self._lat_y, self._lat_x)
+                usable = (self._c_model & ~self._exclude)[ix]
+                self._gains, tg = estimate_gain_field(
+                    x[ix], self._bgr_mean[ix], usable, o.gain_tiles, o.gain_min_samples,
+                    o.gain_min_tile_samples, o.max_gain)
+                self._gain_tiles = tg
+                if tg.shape[0] * tg.shape[1] == 1:
+                    x = x * (1.0 / tg[0, 0])
+                else:
+                    x = x / cv2.resize(tg, (self.pw, self.ph), interpolation=cv2.INTER_LINEAR)
                 np.minimum(x, 255.0, out=x)
             feat = color_features(x, o.dark_intensity)
             color_vote = color_deviation(feat, self._c_mean, self._c_var, o)

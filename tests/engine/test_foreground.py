@@ -11,7 +11,7 @@ import pytest
 
 from tracker.errors import ConfigError, InputError
 from tracker.foreground import (Foreground, ForegroundOptions, color_deviation, color_features,
-                                depth_decision, estimate_gains, push_pull_fill)
+                                depth_decision, estimate_gain_field, push_pull_fill)
 
 W, H = 640, 480
 
@@ -155,13 +155,23 @@ def test_depth_rules():
     assert strong.tolist() == [[True, False, False, False, False, True, False, False, False]]
 
 
-def test_gains_are_robust_to_a_foreground_blob():
+def test_gains_are_robust_to_a_foreground_blob_and_follow_a_side_light():
     rng = np.random.default_rng(1)
     bg = rng.uniform(30, 200, (60, 80, 3)).astype(np.float32)
     x = bg * np.array([0.6, 0.8, 1.3], np.float32)
     x[10:40, 10:40] = 250  # 19% of the image is a bright person
-    g = estimate_gains(x, bg, np.arange(x.shape[0] * x.shape[1]), 50, 4.0)
+    usable = np.ones((60, 80), bool)
+    g, tiles = estimate_gain_field(x, bg, usable, (1, 1), 50, 10, 4.0)
     assert np.allclose(g, [0.6, 0.8, 1.3], atol=0.02)
+    # a light from the left: gain 1.5 at the left edge falling to 0.5 at the right
+    ramp = np.linspace(1.5, 0.5, 80, dtype=np.float32)[None, :, None]
+    g, tiles = estimate_gain_field(bg * ramp, bg, usable, (4, 3), 50, 10, 4.0)
+    assert tiles.shape == (3, 4, 3)
+    expect = np.linspace(1.5, 0.5, 80)[10::20]  # the tile centres
+    assert np.allclose(tiles[1, :, 1], expect, atol=0.03)
+    # too few usable samples: unit gains
+    g, tiles = estimate_gain_field(x, bg, np.zeros((60, 80), bool), (4, 3), 50, 10, 4.0)
+    assert (g == 1).all() and (tiles == 1).all()
 
 
 def test_push_pull_fill_interpolates_a_wall():

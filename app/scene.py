@@ -289,6 +289,52 @@ def _gl_window_class():
     return GLViewWindow
 
 
+_AVATAR_SHADER = None
+
+
+def avatar_shader():
+    """A two-sided head-light shader: faces towards the viewer lit, whatever their winding.
+
+    pyqtgraph's ``shaded`` lights from one fixed direction behind the viewer's left shoulder, which
+    leaves the avatar's front dark; here the light comes from the viewer plus a soft key light.
+    """
+    global _AVATAR_SHADER
+    if _AVATAR_SHADER is None:
+        from pyqtgraph.opengl import shaders
+
+        _AVATAR_SHADER = shaders.ShaderProgram("bodydesk_avatar", [
+            shaders.VertexShader("""
+                uniform mat4 u_mvp;
+                uniform mat3 u_normal;
+                attribute vec4 a_position;
+                attribute vec3 a_normal;
+                attribute vec4 a_color;
+                varying vec4 v_color;
+                varying vec3 v_normal;
+                void main() {
+                    v_normal = normalize(u_normal * a_normal);
+                    v_color = a_color;
+                    gl_Position = u_mvp * a_position;
+                }
+            """),
+            shaders.FragmentShader("""
+                #ifdef GL_ES
+                precision mediump float;
+                #endif
+                varying vec4 v_color;
+                varying vec3 v_normal;
+                void main() {
+                    vec3 n = normalize(v_normal);
+                    float head = abs(n.z);
+                    float key = abs(dot(n, normalize(vec3(0.5, 0.7, 0.5))));
+                    float light = min(1.15, 0.28 + 0.6 * head + 0.3 * key);
+                    gl_FragColor = vec4(min(v_color.rgb * light, vec3(1.0)), v_color.a);
+                }
+            """),
+        ])
+    return _AVATAR_SHADER
+
+
 class GLSceneView(SceneView):
     """pyqtgraph's GL view with the avatar, the point cloud and a floor grid.
 
@@ -334,7 +380,7 @@ class GLSceneView(SceneView):
             m = self._state.templates[kind]
             md = gl.MeshData(vertexes=np.asarray(m.vertices),
                              faces=np.asarray(m.triangles)[:, ::-1].copy())
-            item = gl.GLMeshItem(meshdata=md, smooth=True, shader="shaded",
+            item = gl.GLMeshItem(meshdata=md, smooth=True, shader=avatar_shader(),
                                  color=(*PART_COLORS[name], 1.0), glOptions="opaque")
             item.setVisible(False)
             view.addItem(item)

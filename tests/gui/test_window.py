@@ -165,3 +165,42 @@ def test_state_changes_and_gestures_reach_the_event_log(make_window, qtbot):
     qtbot.waitUntil(lambda: "gesture swipe_left (right)" in w.event_log.toPlainText(),
                     timeout=5000)
     assert "state tracking" in w.event_log.toPlainText()
+
+
+def test_the_3d_view_orbits_and_zooms_with_the_mouse(make_window, qtbot):
+    from PySide6 import QtCore, QtGui
+
+    w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin())
+    view = w.scene.view
+    d0, az0 = view.opts["distance"], view.opts["azimuth"]
+    centre = QtCore.QPointF(view.width() / 2, view.height() / 2)
+    wheel = QtGui.QWheelEvent(centre, centre, QtCore.QPoint(), QtCore.QPoint(0, 240),
+                              QtCore.Qt.MouseButton.NoButton, QtCore.Qt.KeyboardModifier.NoModifier,
+                              QtCore.Qt.ScrollPhase.NoScrollPhase, False)
+    QtGui.QGuiApplication.sendEvent(view, wheel)
+    assert view.opts["distance"] < d0  # zoomed in
+    qtbot.mousePress(view, QtCore.Qt.MouseButton.LeftButton, pos=centre.toPoint())
+    qtbot.mouseMove(view, pos=(centre + QtCore.QPointF(60, 0)).toPoint())
+    qtbot.mouseRelease(view, QtCore.Qt.MouseButton.LeftButton,
+                       pos=(centre + QtCore.QPointF(60, 0)).toPoint())
+    assert view.opts["azimuth"] != az0  # orbited
+
+
+def test_open_in_viewer_exports_and_starts_open3d_separately(make_window, qtbot, monkeypatch):
+    import subprocess
+
+    launched = []
+
+    class FakePopen:
+        def __init__(self, args, **kw):
+            launched.append(list(args))
+
+    monkeypatch.setattr(subprocess, "Popen", FakePopen)
+    w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin())
+    wait_frames(qtbot, w, 3)
+    w.open_viewer()
+    assert launched and "open3d" in launched[0][2]
+    from pathlib import Path
+
+    files = [Path(a) for a in launched[0][3:]]
+    assert {f.name for f in files} == {"avatar.ply", "cloud.ply"} and all(f.is_file() for f in files)

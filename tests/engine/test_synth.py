@@ -399,3 +399,32 @@ def test_cli_synth(tmp_path, capsys):
     assert (tmp_path / "g" / "groundtruth.jsonl").is_file()
     assert main(["synth", "nope", str(tmp_path / "x")]) == 2
     assert "calm" in capsys.readouterr().err
+
+
+def test_gestures_scenario_moves_between_gestures_do_not_look_like_gestures():
+    """Between labels (after engaging), no hand travels like a swipe, push or pull would."""
+    src = SyntheticSource("gestures", "mono", frames=None, seed=1, width=160, height=120)
+    labels = src.gestures()
+    hands = {"left_hand": [], "right_hand": []}
+    for i in range(src.n):
+        main, _ = src._skeletons(float(i))
+        for k in hands:
+            hands[k].append(main.joints[k] if main is not None else np.full(3, np.nan))
+    w = 18  # 0.6 s
+    start = labels[0].end
+    spurious = []
+    for name, p in hands.items():
+        p = np.array(p)
+        d = p[w:] - p[:-w]
+        for i in range(start, len(d)):
+            if np.isnan(d[i]).any():
+                continue
+            a = np.abs(d[i])
+            swipe = any(a[ax] >= 0.3 and max(a[k] for k in range(3) if k != ax) < 0.5 * a[ax]
+                        for ax in (0, 1))
+            if not (swipe or a[2] >= 0.2):
+                continue
+            # a window overlapping a labelled gesture is that gesture (or raising the hand)
+            if not any(g.start - w <= i <= g.end for g in labels):
+                spurious.append((name, i))
+    assert not spurious, spurious[:5]

@@ -248,9 +248,18 @@ GESTURE_ORDER: tuple[tuple[str, str], ...] = (
 )
 #: the engaged rest pose of a hand relative to its shoulder (out, down, fwd): in front of the chest
 ENGAGED_REST = (0.08, 0.14, 0.32)
+#: frames of stillness in the engaged zone between two gestures (>= 1 s)
+REST_FRAMES = 36
 
 
 def gesture_script(dims, rng, stage, present) -> tuple[Script, list[GestureLabel]]:
+    """Engage, then every gesture of docs/gesture-vocabulary.md, each clearly above its thresholds.
+
+    Preparatory and returning moves are slow and short enough not to look like another gesture
+    (under 0.3 m for swipes, under 0.2 m for push/pull, under 0.25 m of hand-distance change).
+    A fast raise of the hand is also a swipe up by the vocabulary's rules; raising and lowering
+    are kept slow to limit that.
+    """
     sc, start = _base(dims, rng, stage, present)
     labels: list[GestureLabel] = []
     sh = dims.shoulder_half
@@ -259,96 +268,106 @@ def gesture_script(dims, rng, stage, present) -> tuple[Script, list[GestureLabel
     def lab(name, hand, a, b):
         labels.append(GestureLabel(name=name, hand=hand, start=int(math.floor(a)), end=int(math.ceil(b))))
 
-    def rest(side, t0, d=24):
-        sc.hand(side, t0, d, *ENGAGED_REST, swivel=0.0)
+    def quick():
+        return float(rng.uniform(11, 15))  # 0.37-0.5 s: within the vocabulary's time limits
 
     # engage: the right hand held well in front of the torso for longer than half a second
-    sc.hand("right", t, 24, 0.08, 0.12, 0.42)
-    sc.hand("left", t, 24, 0.06, 0.35, 0.12)
-    lab("engage", "right", t, t + 24 + 25)
-    t += 24 + 30
-    rest("right", t)
-    t += 24 + 35  # >= 1 s of rest in the engaged zone
+    sc.hand("right", t, 40, 0.08, 0.12, 0.42)
+    sc.hand("left", t, 40, *HANG)
+    lab("engage", "right", t, t + 40 + 25)
+    t += 40 + 25
+    sc.hand("right", t, 20, *ENGAGED_REST, swivel=0.0)
+    t += 20 + REST_FRAMES
     for name, hand in GESTURE_ORDER:
-        sides = ["left", "right"] if hand == "both" else [hand]
-        d = float(rng.uniform(11, 15))  # 0.37-0.5 s: within the vocabulary's time limits
+        d = quick()
         if name in ("swipe_left", "swipe_right"):
             side = hand
-            # towards the user's own left (+x); for a hand, "out" grows to its own side
+            if side == "left":  # bring the left hand up into the engaged zone first, slowly
+                sc.hand("right", t, 75, *HANG)
+                sc.hand("left", t, 75, *ENGAGED_REST)
+                t += 75 + 20
             to_user_left = name == "swipe_left"
             grows = (side == "left") == to_user_left
-            a, b = (-0.16, 0.28) if grows else (0.28, -0.16)
-            sc.hand(side, t, 24, a, 0.16, 0.32)
-            t += 24 + 6
+            a, b = (-0.14, 0.28) if grows else (0.28, -0.14)
+            sc.hand(side, t, 28, a, 0.16, 0.32)
+            t += 28 + 8
             sc.hand(side, t, d, b, 0.16, 0.32)
             lab(name, side, t, t + d)
-            t += d
+            t += d + 6
+            sc.hand(side, t, 28, *ENGAGED_REST)
+            t += 28
         elif name in ("swipe_up", "swipe_down"):
             side = hand
-            a, b = (0.3, -0.12) if name == "swipe_up" else (-0.12, 0.3)
-            sc.hand(side, t, 24, 0.1, a, 0.3)
-            t += 24 + 6
+            a, b = (0.3, -0.13) if name == "swipe_up" else (-0.1, 0.3)
+            sc.hand(side, t, 28, 0.1, a, 0.3)
+            t += 28 + 8
             sc.hand(side, t, d, 0.1, b, 0.3)
             lab(name, side, t, t + d)
-            t += d
+            t += d + 6
+            sc.hand(side, t, 30, *ENGAGED_REST)
+            t += 30
         elif name in ("push", "pull"):
             side = hand
             a, b = (0.14, 0.44) if name == "push" else (0.44, 0.14)
-            sc.hand(side, t, 24, 0.08, 0.12, a)
-            t += 24 + 6
+            sc.hand(side, t, 28, 0.08, 0.12, a)
+            t += 28 + 8
             sc.hand(side, t, d, 0.08, 0.12, b)
             lab(name, side, t, t + d)
-            t += d
+            t += d + 6
+            sc.hand(side, t, 28, *ENGAGED_REST)
+            t += 28
         elif name == "raise_hand":
             side = hand
-            sc.hand(side, t, 18, 0.1, -0.42 * dims.scale, 0.08)
-            lab(name, side, t, t + 18 + 24)
-            t += 18 + 24
-            sc.hand(side, t, 20, 0.06, 0.35, 0.12)
-            t += 20
-            sc.t = t
-            rest("right", t)
+            sc.hand(side, t, 40, 0.1, -0.42 * dims.scale, 0.08)
+            lab(name, side, t, t + 40 + 24)
+            t += 40 + 24
+            sc.hand(side, t, 110, *HANG)
+            t += 110
         elif name == "wave":
             side = hand
-            sc.hand(side, t, 20, 0.15, -0.18, 0.12)
-            t += 22
+            sc.hand(side, t, 40, 0.15, -0.18, 0.12)
+            t += 40 + 6
             t0 = t
             for j in range(5):
-                sc.hand(side, t, 7, 0.15 + (0.07 if j % 2 == 0 else -0.07), -0.18, 0.12)
+                sc.hand(side, t, 7, 0.15 + (0.09 if j % 2 == 0 else -0.09), -0.18, 0.12)
                 t += 7
             sc.hand(side, t, 7, 0.15, -0.18, 0.12)
-            lab(name, side, t0, t)
             t += 7
-        elif name in ("spread", "pinch", "clap"):
-            if name == "spread":
-                a, b = -sh + 0.07, 0.2
-            elif name == "pinch":
-                a, b = 0.2, -sh + 0.1
-            else:
-                a, b = 0.06, -sh + 0.045
-            dd = d if name != "clap" else float(rng.uniform(8, 11))
-            for side in sides:
-                sc.hand(side, t, 26, a, 0.16, 0.3)
-            t += 26 + 6
-            for side in sides:
-                sc.hand(side, t, dd, b, 0.16, 0.3)
-            lab(name, "both", t, t + dd)
-            t += dd
-            for side in ("left", "right"):
-                sc.hand(side, t + 8, 24, *ENGAGED_REST)
-            if name == "clap":
-                t += 8
+            lab(name, side, t0, t)
             t += 6
-            sc.t = t
-        # rest: >= 1 s in the engaged zone between gestures
-        if hand != "both":
-            rest(hand, t + 4)
-        t += 4 + 24 + 33
+            sc.hand(side, t, 45, *ENGAGED_REST)
+            t += 45
+        elif name == "spread":
+            sc.hand("left", t, 60, 0.02, 0.16, 0.3)
+            sc.hand("right", t, 60, 0.02, 0.16, 0.3)
+            t += 60 + 10
+            for side in ("left", "right"):
+                sc.hand(side, t, d, 0.26, 0.16, 0.3)
+            lab(name, "both", t, t + d)
+            t += d
+        elif name == "pinch":
+            for side in ("left", "right"):
+                sc.hand(side, t, d, -0.02, 0.16, 0.3)
+            lab(name, "both", t, t + d)
+            t += d
+        elif name == "clap":
+            dd = float(rng.uniform(8, 11))
+            for side in ("left", "right"):
+                sc.hand(side, t, dd, -sh + 0.045, 0.16, 0.3)
+            lab(name, "both", t, t + dd)
+            t += dd + 8
+            for side in ("left", "right"):  # part slowly (less than a spread)
+                sc.hand(side, t, 36, -0.02, 0.16, 0.3)
+            t += 36
+            sc.hand("left", t, 60, *HANG)
+            sc.hand("right", t, 40, *ENGAGED_REST)
+            t += 60
+        t += REST_FRAMES  # >= 1 s of rest in the engaged zone between gestures
         sc.t = t
     # disengage: both hands down
-    sc.hand("left", t, 30, *HANG)
-    sc.hand("right", t, 30, *HANG)
-    sc.t = t + 30 + 45
+    sc.hand("left", t, 75, *HANG)
+    sc.hand("right", t, 75, *HANG)
+    sc.t = t + 75 + 45
     return sc, labels
 
 
@@ -356,8 +375,6 @@ def build_gestures(dims, rng, stage, present, n):
     sc, labels = gesture_script(dims, rng, stage, present)
     if n <= 0:
         n = int(sc.t) + 1
-    extra = Script(dims, rng)
-    del extra
     if sc.t < n:
         reach_block(sc, n, "calm")
     labels = [g for g in labels if g.end < n]

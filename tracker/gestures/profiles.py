@@ -414,6 +414,66 @@ def _binding(c: _Checker, i: int, b: dict, allow_shell: bool) -> Binding:
     return Binding(gesture=g, hand=hand, action=Action(**a), line=line)
 
 
+def make_binding(gesture: str, action: str, fields: Mapping[str, Any], hand: str = "any",
+                 allow_shell: bool = False, source: str = "mapping editor") -> Binding:
+    """One validated binding from loose fields (the GUI's editor); ConfigError naming the field."""
+    b = {"gesture": gesture, "hand": hand, "action": action, **dict(fields)}
+    return _binding(_Checker(Path(source), ""), 0, b, allow_shell)
+
+
+def with_binding(profile: Profile, binding: Binding) -> Profile:
+    """``profile`` with ``binding`` replacing any binding of the same gesture and hand."""
+    keep = tuple(b for b in profile.bindings
+                 if not (b.gesture == binding.gesture and b.hand == binding.hand))
+    return replace(profile, bindings=keep + (binding,))
+
+
+def action_fields(a: Action) -> dict[str, Any]:
+    """The TOML fields of an action (inverse of the parser)."""
+    if a.kind == "key":
+        return {"keys": "+".join(a.keys)}
+    if a.kind == "text":
+        return {"text": a.text}
+    if a.kind == "move":
+        return {"x": a.x, "y": a.y} if a.x is not None else {"dx": a.dx, "dy": a.dy}
+    if a.kind == "click":
+        return {"button": a.button, "count": a.count}
+    if a.kind == "scroll":
+        return {k: int(v) for k, v in (("dx", a.dx), ("dy", a.dy)) if v}
+    if a.kind in ("pointer", "lock"):
+        return {"mode": a.mode}
+    return {"argv": list(a.argv)}
+
+
+def profile_to_toml(profile: Profile) -> str:
+    """Schema-1 TOML text of a profile (what the GUI saves); loads back to the same profile."""
+    import tomli_w
+
+    doc: dict[str, Any] = {"schema": SCHEMA_VERSION, "name": profile.name}
+    if profile.description:
+        doc["description"] = profile.description
+    if profile.allow_shell:
+        doc["allow_shell"] = True
+    if profile.default:
+        doc["default"] = True
+    if profile.per_application:
+        doc["match"] = {k: list(v) for k, v in (("wm_class", profile.wm_class),
+                                                 ("title", profile.title)) if v}
+    if profile.options:
+        opts = dict(profile.options)
+        if "disabled" in opts:
+            opts["disabled"] = sorted(opts["disabled"])
+        if "sensitivity" in opts:
+            opts["sensitivity"] = dict(opts["sensitivity"])
+        doc["options"] = opts
+    if profile.pointer:
+        doc["pointer"] = dict(profile.pointer)
+    doc["bindings"] = [{"gesture": b.gesture, **({"hand": b.hand} if b.hand != "any" else {}),
+                        "action": b.action.kind, **action_fields(b.action)}
+                       for b in profile.bindings]
+    return tomli_w.dumps(doc)
+
+
 # ----------------------------------------------------------------------------- switching
 def profile_paths(specs: Iterable[str | os.PathLike]) -> list[Path]:
     """Expand each spec: a file, or a folder (its ``*.toml`` files, sorted)."""

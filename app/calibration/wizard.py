@@ -509,6 +509,9 @@ class CalibrationWizard(QtWidgets.QWidget):
         self._timer.timeout.connect(self._repaint)
         self._timer.start()
         self.resize(1280, 760)
+        self._owner = parent.window() if parent is not None else None
+        if self._owner is not None:  # opened from the main window: close (and stop) with it
+            self._owner.installEventFilter(self)
         if source_spec:
             self.open_source()
 
@@ -658,7 +661,16 @@ class CalibrationWizard(QtWidgets.QWidget):
             self.worker.deleteLater()
             self.worker = None
 
+    def eventFilter(self, obj: QtCore.QObject, event: QtCore.QEvent) -> bool:  # noqa: N802
+        if self._owner is not None and obj is self._owner \
+                and event.type() == QtCore.QEvent.Type.Close:
+            self.close()
+        return False
+
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt API
+        if self._owner is not None:
+            self._owner.removeEventFilter(self)
+            self._owner = None
         self.shutdown()
         self._timer.stop()
         super().closeEvent(event)

@@ -86,9 +86,11 @@ def read_gray(path: Path):
     return img
 
 
-def detect_pairs(pairs, board, out: TextIO):
-    """Detect the board in each pair; return (views, names of pairs without a board)."""
+def detect_pairs(pairs, board, out: TextIO, edges: dict | None = None):
+    """Detect the board in each pair; return (views, names of pairs without a board).
+    ``edges`` collects each view's edge width in px (the sharpness measure of the wizard)."""
     from tracker.calibration import StereoView, detect
+    from tracker.calibration.quality import edge_width
 
     views, missing, size = [], [], None
     for lp, rp in pairs:
@@ -104,6 +106,8 @@ def detect_pairs(pairs, board, out: TextIO):
         dl, dr = detect(li, board), detect(ri, board)
         if dl.found and dr.found:
             views.append(StereoView(lp.name, dl, dr))
+            if edges is not None:
+                edges[lp.name] = max(edge_width(li, dl.corners), edge_width(ri, dr.corners))
         else:
             which = ("both images" if not (dl.found or dr.found)
                      else "the left image" if not dl.found else "the right image")
@@ -113,8 +117,12 @@ def detect_pairs(pairs, board, out: TextIO):
     return views, missing
 
 
-def format_report(sol, out: TextIO, outlier_factor: float) -> None:
-    """Print what a user needs to judge a calibration."""
+def format_report(sol, out: TextIO, outlier_factor: float, board=None, views=None,
+                  edges: dict | None = None, quality=None) -> None:
+    """Print what a user needs to judge a calibration. With ``board``, ``views``, ``edges`` and
+    ``quality`` (SessionOptions), each view's sharpness and tilt are shown and flagged with the
+    wizard's thresholds."""
+    from tracker.calibration.quality import tilt_deg
     from tracker.calibration.solve import hfov_deg
 
     cal = sol.calibration
@@ -136,10 +144,26 @@ def format_report(sol, out: TextIO, outlier_factor: float) -> None:
     cells = "  ".join(f"{n} {a:.0%}/{b:.0%}" for n, a, b in zip(("X", "Y", "size", "skew"),
                                                                cl.progress, cr.progress))
     print(f"coverage (left/right, 100% = ROS camera_calibration's full range): {cells}", file=out)
-    print("per-view RMS error (px), left / right:", file=out)
+    extra = board is not None and views is not None and edges is not None and quality is not None
+    print("per-view RMS error (px), left / right" + (", edge width (px), tilt (deg)" if extra else "")
+          + ":", file=out)
+    by_name = {v.name: v for v in (views or ())}
     for i, (name, (a, b)) in enumerate(zip(sol.view_names, sol.view_errors)):
-        flag = "  <- outlier" if i in sol.outliers else ""
-        print(f"  {name:<24} {a:6.3f} {b:6.3f}{flag}", file=out)
+        flags, cols = [], ""
+        if extra and name in edges:
+            ew = edges[name]
+            d = by_name.get(name)
+            tilt = (tilt_deg(d.left.corners, d.left.ids, board, cal.K, cal.D)
+                    if d is not None else float("nan"))
+            cols = f" {ew:6.2f} {tilt:6.1f}"
+            if ew > quality.max_edge_width_px:
+                flags.append("blurred")
+            if tilt > quality.max_tilt_deg:
+                flags.append("steep")
+        if i in sol.outliers:
+            flags.append("<- outlier")
+        print(f"  {name:<24} {a:6.3f} {b:6.3f}{cols}" + ("  " + " ".join(flags) if flags else ""),
+              file=out)
     if sol.outliers:
         print(f"{len(sol.outliers)} outlier view(s) (error > {outlier_factor:g}x the median); "
               "--drop-outliers calibrates again without them", file=out)
@@ -150,7 +174,8 @@ def format_report(sol, out: TextIO, outlier_factor: float) -> None:
 def run_offline(args, out: TextIO | None = None) -> int:
     from dataclasses import replace
 
-    from tracker.calibration import AcceptOptions, SolveOptions, check_solution, solve
+    from tracker.calibration import (AcceptOptions, SessionOptions, SolveOptions, check_solution,
+                                     solve)
     from tracker.calibration import solve_dropping_outliers
     from tracker.calibration.ros import write_camera_info
 
@@ -165,7 +190,8 @@ def run_offline(args, out: TextIO | None = None) -> int:
         accept = replace(accept, min_views=args.min_views)
     pairs = pair_files(args.left, args.right)
     print(f"calibrating from {len(pairs)} image pairs, board {board.label}", file=out)
-    views, _ = detect_pairs(pairs, board, out)
+    edges: dict[str, float] = {}
+    views, _ = detect_pairs(pairs, board, out, edges)
     options = SolveOptions()
     if len(views) < options.min_views:
         raise InputError(f"refusing to calibrate: too few views ({len(views)} pairs with the board "
@@ -173,7 +199,7 @@ def run_offline(args, out: TextIO | None = None) -> int:
                          f"{board.cols}x{board.rows} counts INNER corners")
     sol = (solve_dropping_outliers if args.drop_outliers else solve)(views, board, options,
                                                                      accept.coverage)
-    format_report(sol, out, options.outlier_factor)
+    format_report(sol, out, options.outlier_factor, board, views, edges, SessionOptions())
     problems = check_solution(sol, accept)
     output = Path(args.output or "calib.yaml")
     if problems:

@@ -89,6 +89,7 @@ def test_ximea_rig_meets_the_bars(ximea_run, shared_data):
     assert cal.meta["epipolar_rms"] < 0.5
     assert "stereo: RMS 0.2" in out and "epipolar error after rectification" in out
     assert "coverage" in out and "per-view RMS error" in out
+    assert "edge width (px), tilt (deg)" in out and "blurred" not in out  # all 25 are sharp
     assert "board found in both images of 25 of 25 pairs" in out
     assert (tmp / "ros" / "left.yaml").is_file() and (tmp / "ros" / "right.yaml").is_file()
 

@@ -213,3 +213,17 @@ def test_refused_calibration_needs_an_explicit_tick_to_save(make_wizard, qtbot, 
     # Discard goes back to capturing
     qtbot.mouseClick(w.results.discard_button, QtCore.Qt.MouseButton.LeftButton)
     assert w.stack.currentWidget() is w.capture and "saved earlier stays" in w.status.text()
+
+
+def test_wizard_opened_over_a_window_stops_with_it(qtbot, shared_data):
+    from PySide6 import QtWidgets
+
+    main = QtWidgets.QMainWindow()
+    qtbot.addWidget(main)
+    main.show()
+    w = open_wizard(main, source_spec=str(shared_data / XIMEA))
+    assert w.isWindow() and w.isVisible()
+    qtbot.waitUntil(lambda: w.worker is not None and w.worker.latest() is not None, timeout=20_000)
+    worker = w.worker
+    main.close()
+    assert not worker.running and w.worker is None

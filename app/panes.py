@@ -106,7 +106,6 @@ class ColorPane(_ImagePane):
         self.draw_overlays(result)
 
     def draw_overlays(self, result: TrackResult | None) -> None:
-        h = self._size[1] if self._size else 0
         w = self._size[0] if self._size else 0
         self.drawn_boxes, self.drawn_joints = {}, {}
         for item in self.boxes.values():
@@ -162,10 +161,8 @@ class ColorPane(_ImagePane):
         if result.message:
             text += f": {result.message}"
         self.state.setText(text, color=STATUS_COLORS.get(status, (255, 255, 255)))
-        # keep the label in the visible top-left corner whatever the mirror
+        # keep the label in the screen's top-left corner: image x = w there when mirrored
         self.state.setPos(w if self._mirror else 0, 0)
-        self.state.setAnchor((1, 0) if self._mirror else (0, 0))
-        _ = h
 
 
 def colorize_depth(depth_m: np.ndarray, lo: float, hi: float, lut: np.ndarray) -> np.ndarray:

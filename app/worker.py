@@ -27,10 +27,11 @@ from __future__ import annotations
 
 import logging
 import queue
+from collections import deque
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -146,42 +147,21 @@ class SourceOpened:
     seekable: bool
 
 
-@dataclass
 class _Rate:
-    """Exponential moving average of an event rate (events per second)."""
+    """Events per second over the last :attr:`window` seconds."""
 
-    alpha: float = 0.1
-    last: float | None = None
-    rate: float = 0.0
-    samples: list = field(default_factory=list)
+    def __init__(self, window: float = 1.0) -> None:
+        self.window = window
+        self._times: deque = deque()
 
     def tick(self, now: float) -> float:
-        if self.last is not None and now > self.last:
-            inst = 1.0 / (now - self.last)
-            self.rate = inst if self.rate == 0.0 else (1 - self.alpha) * self.rate + self.alpha * inst
-        self.last = now
-        return self.rate
-
-
-def default_source_factory(spec: str) -> Source:
-    from tracker.sources import open_source  # type: ignore[attr-defined]
-
-    return open_source(spec, realtime=True, loop=spec.startswith("synthetic:"))
-
-
-def default_gesture_factory() -> Any:
-    """The gesture recogniser run on every result (``None`` when it is not available)."""
-    try:
-        from tracker.gestures import GestureRecognizer
-    except ImportError:
-        return None
-    return GestureRecognizer()
-
-
-def default_engine_factory(calibration: Calibration, options: Any) -> Any:
-    from tracker.pipeline import Tracker  # type: ignore[import-not-found]
-
-    return Tracker(calibration, options=options)
+        self._times.append(now)
+        while self._times and self._times[0] < now - self.window:
+            self._times.popleft()
+        span = now - self._times[0]
+        if len(self._times) < 2 or span <= 0:
+            return 0.0
+        return (len(self._times) - 1) / span
 
 
 class Recorder:

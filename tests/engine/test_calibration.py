@@ -364,10 +364,10 @@ def test_session_verdicts():
     l2, r2 = _session_frames(poses[2], rng)
     s.add_view(l2, r2)
     v = s.add_view(l2, r2)
-    assert v.accepted or v.reason is Reason.DUPLICATE
-    assert not s.ready and "too few views" in " ".join(s.problems())
+    assert v.accepted and v.index == 1 and s.n_views == 2
+    assert not s.ready and "too few views: 2" in " ".join(s.problems())
     s.drop(0)
-    assert s.n_views == (1 if v.accepted else 0)
+    assert s.n_views == 1
 
 
 def test_session_partial_view_rejected():

@@ -139,3 +139,36 @@ def test_the_window_can_build_it_without_arguments(qtbot):
     finally:
         p.close()
         live.disable()
+
+
+def test_x11_foreground_reads_ewmh_active_window_and_wm_class(qtbot):
+    """No window manager under Xvfb, so set _NET_ACTIVE_WINDOW as one would, then read it."""
+    from PySide6 import QtWidgets
+    from Xlib import X, display
+
+    from tracker.gestures.foreground import X11Foreground
+
+    w = QtWidgets.QWidget()
+    w.setWindowTitle("bodydesk ewmh test")
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitExposed(w)
+    d = display.Display()
+    try:
+        root = d.screen().root
+        atom = d.intern_atom("_NET_ACTIVE_WINDOW")
+        root.change_property(atom, d.intern_atom("WINDOW"), 32, [int(w.winId())],
+                             X.PropModeReplace)
+        d.sync()
+        fg = X11Foreground()
+        try:
+            win = fg.current()
+        finally:
+            fg.close()
+        assert win is not None and win.title == "bodydesk ewmh test"
+        assert len(win.wm_class) == 2 and all(win.wm_class)
+        assert fg.current() is None  # closed: no error
+        root.delete_property(atom)
+        d.sync()
+    finally:
+        d.close()

@@ -52,7 +52,7 @@ class X11Foreground(ForegroundProvider):
     def __init__(self, display: str | None = None) -> None:
         from Xlib import display as xdisplay  # python-xlib
 
-        self._d = xdisplay.Display(display)
+        self._d: object | None = xdisplay.Display(display)
         self._root = self._d.screen().root
         self._active = self._d.intern_atom("_NET_ACTIVE_WINDOW")
         self._name = self._d.intern_atom("_NET_WM_NAME")
@@ -60,8 +60,10 @@ class X11Foreground(ForegroundProvider):
 
     def current(self) -> ForegroundWindow | None:
         from Xlib import X
-        from Xlib.error import XError
+        from Xlib.error import ConnectionClosedError, XError
 
+        if self._d is None:
+            return None
         try:
             prop = self._root.get_full_property(self._active, X.AnyPropertyType)
             if prop is None or not len(prop.value) or int(prop.value[0]) == 0:
@@ -76,11 +78,16 @@ class X11Foreground(ForegroundProvider):
                 title = win.get_wm_name() or ""
                 title = title.decode("latin-1") if isinstance(title, bytes) else str(title)
             return ForegroundWindow(tuple(str(c) for c in cls), title)
-        except (XError, ValueError, TypeError):
+        except (XError, ConnectionClosedError, ValueError, TypeError):
             return None
 
     def close(self) -> None:
-        self._d.close()
+        if self._d is not None:
+            d, self._d = self._d, None
+            try:
+                d.close()
+            except Exception:  # noqa: BLE001 - already closed by the server
+                pass
 
 
 class WindowsForeground(ForegroundProvider):  # pragma: no cover - needs Windows

@@ -227,3 +227,27 @@ def test_wizard_opened_over_a_window_stops_with_it(qtbot, shared_data):
     worker = w.worker
     main.close()
     assert not worker.running and w.worker is None
+
+
+def test_webcam_rig_never_unlocks_calibrate(make_wizard, qtbot, shared_data):
+    """The 14 near-identical real views: mostly near-duplicates, Calibrate stays disabled and
+    the page says which coverage is missing."""
+    w = make_wizard(str(shared_data / "stereo_calib_webcam_rig_person_7x5"),
+                    board=BoardSpec(7, 5, 0.025))
+    seen: set[str] = set()
+    reasons: set[str] = set()
+
+    def all_seen():
+        u = w.worker.latest() if w.worker else None
+        if u is not None and u.verdict is not None:
+            seen.add(u.name)
+            reasons.add(u.verdict.reason.value)
+        return len(seen) == 14
+
+    qtbot.waitUntil(all_seen, timeout=60_000)
+    u = w.worker.latest()
+    assert "near-duplicate" in reasons and u.n_views <= 3
+    assert not w.capture.calibrate_button.isEnabled()
+    qtbot.waitUntil(lambda: "coverage" in w.capture.missing.text(), timeout=5_000)
+    assert "X" in w.capture.missing.text()
+    assert w.capture.hint.text().startswith(("Move", "Tilt", "Bring"))

@@ -164,6 +164,27 @@ class _Rate:
         return (len(self._times) - 1) / span
 
 
+def default_source_factory(spec: str) -> Source:
+    from tracker.sources import open_source
+
+    return open_source(spec, realtime=True, loop=spec.startswith("synthetic:"))
+
+
+def default_gesture_factory() -> Any:
+    """The gesture recogniser run on every result (``None`` when it is not available)."""
+    try:
+        from tracker.gestures import GestureRecognizer
+    except ImportError:
+        return None
+    return GestureRecognizer()
+
+
+def default_engine_factory(calibration: Calibration, options: Any) -> Any:
+    from tracker.pipeline import Tracker
+
+    return Tracker(calibration, options=options)
+
+
 class Recorder:
     """Writes captured frames to the recording format in its own thread (never drops a frame).
 

@@ -250,7 +250,7 @@ class MainWindow(QtWidgets.QMainWindow):
                                    QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
         self.splitDockWidget(self.plots_dock, self.log_dock, QtCore.Qt.Orientation.Horizontal)
         self.gestures_dock = None
-        gp = self._gestures_panel()
+        gp = self.gestures_panel = self._gestures_panel()
         if gp is not None:
             self.gestures_dock = self._dock("Gestures", gp, QtCore.Qt.DockWidgetArea.LeftDockWidgetArea)
             self.tabifyDockWidget(self.settings_dock, self.gestures_dock)
@@ -645,4 +645,6 @@ class MainWindow(QtWidgets.QMainWindow):
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name
         self.save_settings()
         self.shutdown()
+        if self.gestures_panel is not None:
+            self.gestures_panel.close()  # releases its input backends and window watcher
         super().closeEvent(event)

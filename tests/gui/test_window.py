@@ -204,3 +204,12 @@ def test_open_in_viewer_exports_and_starts_open3d_separately(make_window, qtbot,
 
     files = [Path(a) for a in launched[0][3:]]
     assert {f.name for f in files} == {"avatar.ply", "cloud.ply"} and all(f.is_file() for f in files)
+
+
+def test_the_gestures_dock_sees_the_engine_threads_recogniser(make_window, qtbot):
+    w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin())
+    assert w.gestures_dock is not None and w.gestures_panel is not None
+    channel = w.gestures_panel.channel
+    qtbot.waitUntil(lambda: channel.latest() is not None, timeout=5000)
+    n = channel.latest().frame_index
+    qtbot.waitUntil(lambda: channel.latest().frame_index > n, timeout=5000)

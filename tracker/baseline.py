@@ -139,11 +139,11 @@ def run_on_source(source, frames: int | None = None,
 
 
 def evaluate_scenario(scenario: str, kind: str = "rgbd", frames: int = 300, seed: int = 0,
-                      options: BaselineOptions | None = None) -> EvalReport:
+                      options: BaselineOptions | None = None, present: bool = False) -> EvalReport:
     """Render a synthetic scenario, run the baseline on it and score it."""
     from .synth import SyntheticSource
 
-    src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed)
+    src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
     try:
         results = run_on_source(src, frames, options)
         gt = [src.ground_truth(i) for i in range(len(results))]
@@ -160,15 +160,21 @@ def evaluate_scenario(scenario: str, kind: str = "rgbd", frames: int = 300, seed
 
 
 def baseline_table(scenarios: Sequence[str] | None = None, kind: str = "rgbd", frames: int = 300,
-                   seed: int = 0) -> str:
-    """The baseline's eval table over ``scenarios`` (default: every synthetic scenario)."""
+                   seed: int = 0, progress=None) -> str:
+    """The baseline's eval table over ``scenarios`` (default: every synthetic scenario).
+
+    ``progress(name, report, seconds)`` is called after each scenario.
+    """
     if scenarios is None:
         from .synth import SCENARIOS
 
         scenarios = list(SCENARIOS)
     reports = {}
     for name in scenarios:
+        t0 = time.perf_counter()
         reports[name] = evaluate_scenario(name, kind=kind, frames=frames, seed=seed)
+        if progress is not None:
+            progress(name, reports[name], time.perf_counter() - t0)
     return summary_table(reports)
 
 
@@ -183,7 +189,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(argv)
     print(f"baseline (Haar face only, hands absent), kind {a.kind}, {a.frames} frames, "
           f"seed {a.seed}")
-    print(baseline_table(a.scenarios or None, kind=a.kind, frames=a.frames, seed=a.seed))
+    def progress(name: str, rep: EvalReport, sec: float) -> None:
+        print(f"  {name}: done in {sec:.0f} s", file=sys.stderr, flush=True)
+
+    print(baseline_table(a.scenarios or None, kind=a.kind, frames=a.frames, seed=a.seed,
+                         progress=progress))
     return 0
 
 

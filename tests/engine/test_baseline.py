@@ -80,3 +80,16 @@ def test_baseline_output_feeds_the_evaluation(face_frame):
                    options=EvalOptions(settle_s=0))
     assert rep.accuracy("head") == 1.0 and rep.mean_px("head") == pytest.approx(3.0)
     assert rep.accuracy("left_hand") == 0.0 and rep.joints["left_hand"].missing == 1
+
+
+def test_baseline_on_a_short_studio_scenario():
+    from tracker.baseline import evaluate_scenario
+
+    rep = evaluate_scenario("calm", kind="rgbd", frames=24, present=True)
+    assert rep.frames == 24 and rep.entries and rep.entries[0].frame == 0
+    assert rep.scored == 24 - 15
+    assert rep.accuracy("left_hand") == 0.0 and rep.accuracy("right_hand") == 0.0
+    assert rep.joints["left_hand"].missing == rep.joints["left_hand"].scored
+    assert 0.0 <= rep.accuracy("head") <= 1.0
+    assert rep.no_person == 0 and rep.phantom_heads == 0
+    assert "left_hand" in rep.table()

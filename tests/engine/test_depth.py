@@ -352,3 +352,13 @@ def test_studio_stereo_depth_at_the_head_and_hands():
             errs[name].append(abs(np.nanmedian(patch) - (j.xyz[2] - behind)))
     for name, e in errs.items():
         assert np.median(e) < 0.05, (name, e)
+
+
+def test_bench_stereo_reports_median_milliseconds(raw_rig_scene):
+    from tracker.depth import bench_stereo
+
+    cal, left, right, _ = raw_rig_scene
+    ms = bench_stereo(repeats=3, frames=[Frame(0, 0.0, left, right=right)], calibration=cal)
+    assert set(ms) == {"rectify", "disparity", "register", "total"}
+    assert all(v > 0 for v in ms.values())
+    assert ms["total"] >= ms["disparity"]

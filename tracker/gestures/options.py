@@ -63,6 +63,7 @@ class GestureOptions:
     max_hand_speed: float = 6.0  # m/s; a faster jump between frames is a tracking glitch
     smoothing: OneEuroParams = OneEuroParams(min_cutoff=3.0, beta=1.0, d_cutoff=1.0)
     history_s: float = 2.5
+    max_gap_s: float = 0.3  # a hand missing longer than this starts afresh
 
     # --- strokes: swipes, push, pull
     swipe_distance: float = 0.30
@@ -81,6 +82,7 @@ class GestureOptions:
     wave_amplitude: float = 0.08  # each swing between reversals
     wave_reversals: int = 3
     wave_window_s: float = 2.0
+    wave_suppress_reversals: int = 2  # lateral swipes of a hand waving this much do not fire
 
     # --- two hands
     spread_distance: float = 0.25
@@ -100,6 +102,7 @@ class GestureOptions:
     engage_hold_s: float = 0.5  # ... for this long
     engage_min_height: float = -0.05  # and no lower than this below the torso's centre
     engage_max_speed: float = 0.6  # and roughly still (m/s over the hold)
+    engage_speed_window_s: float = 0.2  # the speed is measured over this window
     engage_max_lateral: float = 0.20  # and within this of the own shoulder, sideways
     engage_max_height: float = 0.0  # and not above the shoulder line
     engage_other_max_height: float = -0.05  # while the other hand is this far below the torso
@@ -113,6 +116,7 @@ class GestureOptions:
     pointer_box_forward: float = 0.30  # box centre in front of the shoulder (m)
     pointer_box_down: float = 0.10  # box centre below the shoulder (m)
     pointer_box_inward: float = 0.10  # box centre towards the body's midline (m)
+    pointer_default_shoulder_width: float = 0.35  # when only one shoulder is tracked
     pointer_filter: OneEuroParams = OneEuroParams(min_cutoff=1.0, beta=2.0, d_cutoff=1.0)
     dwell_radius: float = 0.03  # normalised screen units
     dwell_s: float = 1.0

@@ -332,7 +332,7 @@ class GestureRecognizer:
     def _update_hand(self, h: _Hand, raw: np.ndarray | None, t: float) -> None:
         o = self.options
         if raw is None:
-            if h.last_t is not None and t - h.last_t > o.stroke_max_s / 2:
+            if h.last_t is not None and t - h.last_t > o.max_gap_s:
                 h.clear()
             return
         if h.last_raw is not None and h.last_t is not None and t > h.last_t:
@@ -472,13 +472,13 @@ class GestureRecognizer:
             if not pointer_hand:
                 out.append(self._event(s, "wave", h.name, 1.0 + 0.5 * (
                     len(w.reversals) - o.wave_reversals), reversals=len(w.reversals)))
-        return len(w.reversals) >= 2
+        return len(w.reversals) >= o.wave_suppress_reversals
 
     # ------------------------------------------------------------------ two hands
     def _update_pair(self, t: float) -> None:
         L, R = self._hands["left"], self._hands["right"]
         if L.last_t != t or R.last_t != t or L.current is None or R.current is None:
-            if self._pair and t - self._pair[-1][0] > self.options.stroke_max_s / 2:
+            if self._pair and t - self._pair[-1][0] > self.options.max_gap_s:
                 self._pair.clear()
             return
         self._pair.append((t, L.current, R.current))
@@ -668,7 +668,7 @@ class GestureRecognizer:
                     if op is not None and float(to_user(op - torso)[1]) > o.engage_other_max_height:
                         in_band = False  # the other hand must be down: a deliberate one-hand pose
                     times, pos = h.arrays()
-                    recent = times >= s.t - min(0.2, o.engage_hold_s)
+                    recent = times >= s.t - min(o.engage_speed_window_s, o.engage_hold_s)
                     speed = (float(np.linalg.norm(pos[recent][-1] - pos[recent][0])) /
                              max(float(times[recent][-1] - times[recent][0]), 1e-3)
                              if recent.sum() >= 2 else 0.0)
@@ -723,7 +723,8 @@ class GestureRecognizer:
             self._pointer = PointerState(True, o.pointer_hand, self._pointer.x, self._pointer.y,
                                          latency_ms=self._pointer.latency_ms)
             return []
-        width_sh = float(np.linalg.norm(sh - osh)) if osh is not None else 0.35
+        width_sh = (float(np.linalg.norm(sh - osh)) if osh is not None
+                    else o.pointer_default_shoulder_width)
         W = o.pointer_box_width * width_sh
         H = W * o.pointer_box_aspect
         inward = 1.0 if o.pointer_hand == "right" else -1.0  # the midline is to the user's left

@@ -100,12 +100,15 @@ class ForegroundOptions:
     #: gains are medians over a lattice of samples gain_sample_step processing pixels apart,
     #: taken where the background is believed visible: one global gain (needs
     #: gain_min_samples) and one per tile of a (columns, rows) grid (needs gain_min_tile_samples,
-    #: else the global one), interpolated bilinearly between tile centres, so a light from one
-    #: side is corrected too; (1, 1) gives a single global gain; gains are bounded by max_gain
+    #: else interpolated from the neighbouring tiles), interpolated bilinearly between tile
+    #: centres, so a light from one side is corrected too; (1, 1) gives a single global gain;
+    #: gains are bounded by max_gain
     gain_sample_step: int = 3
     gain_tiles: tuple[int, int] = (4, 3)
     gain_min_samples: int = 100
-    gain_min_tile_samples: int = 25
+    gain_min_tile_samples: int = 12
+    #: 8-bit level from which a channel counts as clipped (a lower bound on the true value)
+    saturation_level: int = 250
     max_gain: float = 4.0
 
     # adaptation
@@ -145,6 +148,7 @@ class ForegroundOptions:
         need(len(self.gain_tiles) == 2 and min(self.gain_tiles) >= 1,
              "gain_tiles must be two positive integers (columns, rows)")
         need(self.max_gain > 1.0, "max_gain must be > 1")
+        need(128 <= self.saturation_level <= 255, "saturation_level must be in 128..255")
         need(0.0 <= self.adapt_rate <= 1.0 and 0.0 <= self.depth_adapt_rate <= 1.0,
              "adaptation rates must be in [0, 1]")
         need(self.open_size >= 0 and self.close_size >= 0, "morphology sizes must be >= 0")
@@ -273,7 +277,11 @@ def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
     rt = r.reshape(ty, ky, tx, kx, 3).transpose(0, 2, 4, 1, 3).reshape(ty, tx, 3, ky * kx)
     cnt = ok.reshape(ty, ky, tx, kx).sum(axis=(1, 3))
     tg = _median_along_last(rt, np.broadcast_to(cnt[..., None], (ty, tx, 3)))
-    tg = np.where((cnt >= min_tile_samples)[..., None], tg, g[None, None, :])
+    enough = cnt >= min_tile_samples
+    if not enough.any():
+        tg = np.broadcast_to(g, (ty, tx, 3))
+    elif not enough.all():  # thin tiles (the person, glare) take their neighbours' gains
+        tg = np.stack([push_pull_fill(tg[..., c], enough) for c in range(3)], axis=-1)
     return g, np.clip(tg, 1.0 / max_gain, max_gain).astype(np.float32)
 
 
@@ -458,10 +466,15 @@ class Foreground:
                     x[ix], self._bgr_mean[ix], usable, o.gain_tiles, o.gain_min_samples,
                     o.gain_min_tile_samples, o.max_gain)
                 self._gain_tiles = tg
+                clipped = x >= np.float32(o.saturation_level)
                 if tg.shape[0] * tg.shape[1] == 1:
                     x = x * (1.0 / tg[0, 0])
                 else:
                     x = x / cv2.resize(tg, (self.pw, self.ph), interpolation=cv2.INTER_LINEAR)
+                # a clipped channel only says "at least this bright": where the background is
+                # brighter still, that is consistent with the background
+                if clipped.any():
+                    x = np.where(clipped, np.maximum(x, self._bgr_mean), x)
                 np.minimum(x, 255.0, out=x)
             feat = color_features(x, o.dark_intensity)
             color_vote = color_deviation(feat, self._c_mean, self._c_var, o)

@@ -22,11 +22,16 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 
 @dataclass
 class Scene:
-    """A textured static room with depth and a moving 'person' nearer than it."""
+    """A textured static room with depth and a moving 'person' nearer than it.
+
+    Sensor noise comes from a bank of ``NOISE_BANK`` pre-drawn fields (cycled), to keep the
+    tests fast; the person is drawn with OpenCV primitives.
+    """
 
     rng: np.random.Generator
     holes: bool = False  # Kinect-like holes: a window, speckles, a shadow band beside the person
     person_depth: float = 1.3
+    NOISE_BANK = 7
 
     def __post_init__(self) -> None:
         r = self.rng
@@ -45,45 +50,50 @@ class Scene:
         self.window = np.zeros((H, W), bool)
         if self.holes:
             self.window[40:140, 40:200] = True  # glass: never measured
-        self.yy, self.xx = np.mgrid[0:H, 0:W]
+        self.yy = np.arange(H, dtype=np.float32)[:, None] * np.ones((1, W), np.float32)
+        k = self.NOISE_BANK
+        self.cnoise = [r.standard_normal((H, W, 3), dtype=np.float32) * 2.5 for _ in range(k)]
+        self.znoise = [r.standard_normal((H, W), dtype=np.float32) for _ in range(k)]
+        self.speckle = [r.random((H, W), dtype=np.float32) < 0.02 for _ in range(k)]
 
     def person(self, i: int, present: bool = True, cx0: float = 320.0,
                amplitude: float = 200.0, period: float = 60.0) -> np.ndarray:
+        m = np.zeros((H, W), np.uint8)
         if not present:
-            return np.zeros((H, W), bool)
-        cx = cx0 + amplitude * math.sin(2 * math.pi * i / period)
-        torso = ((self.xx - cx) / 95.0) ** 2 + ((self.yy - 400) / 150.0) ** 2 < 1
-        head = ((self.xx - cx) / 45.0) ** 2 + ((self.yy - 190) / 58.0) ** 2 < 1
-        hand = ((self.xx - cx - 150) / 22.0) ** 2 + ((self.yy - 300 + 40 * math.sin(i / 7)) /
-                                                     26.0) ** 2 < 1
-        arm = (np.abs(self.yy - 330) < 14) & (self.xx > cx) & (self.xx < cx + 140)
-        return torso | head | hand | arm
+            return m.astype(bool)
+        cx = int(round(cx0 + amplitude * math.sin(2 * math.pi * i / period)))
+        cv2.ellipse(m, (cx, 400), (95, 150), 0, 0, 360, 1, -1)  # torso
+        cv2.ellipse(m, (cx, 190), (45, 58), 0, 0, 360, 1, -1)  # head
+        hy = int(round(300 - 40 * math.sin(i / 7)))
+        cv2.ellipse(m, (cx + 150, hy), (22, 26), 0, 0, 360, 1, -1)  # hand
+        cv2.rectangle(m, (cx + 1, 317), (cx + 139, 343), 1, -1)  # arm
+        return m.astype(bool)
 
     def frame(self, i: int, mask: np.ndarray, gain=(1.0, 1.0, 1.0)):
-        r = self.rng
+        k = i % self.NOISE_BANK
         img = self.bg.copy()
-        cx = self.xx[mask].mean() if mask.any() else 0.0
-        shirt = np.array([150, 60, 40], np.float32)  # bluish shirt
-        skin = np.array([110, 140, 200], np.float32)
-        img[mask] = shirt
-        img[mask & (self.yy < 250)] = skin
-        img[mask & (self.xx > cx + 100)] = skin
-        img = img * np.asarray(gain, np.float32) + r.normal(0, 2.5, img.shape).astype(np.float32)
+        cols = np.nonzero(mask.any(axis=0))[0]
+        cx = cols.min() + 95.0 if cols.size else 0.0  # the torso ellipse's centre
+        img[mask] = (150, 60, 40)  # bluish shirt
+        skin = np.zeros((H, W), bool)
+        skin[:250] = True
+        skin[:, int(cx) + 100:] = True
+        img[mask & skin] = (110, 140, 200)
+        img *= np.asarray(gain, np.float32)
+        img += self.cnoise[k]
         img = np.clip(img, 0, 255).astype(np.uint8)
         z = self.zbg.copy()
         z[mask] = self.person_depth + 0.05 * np.sin(self.yy[mask] / 40.0)
-        z = z + r.normal(0, 1.0, z.shape).astype(np.float32) * 0.0015 * z * z
-        z = z.astype(np.float32)
+        z += self.znoise[k] * 0.0015 * z * z
         if self.holes:
             z[self.window] = np.nan
-            z[r.random(z.shape) < 0.02] = np.nan
+            z[self.speckle[k]] = np.nan
             if mask.any():
                 # the depth camera's shadow: a band left of the person's silhouette
                 left = cv2.dilate(mask.astype(np.uint8), np.ones((1, 15), np.uint8),
                                   anchor=(14, 0)).astype(bool) & ~mask
                 z[left] = np.nan
-                hair = mask & (self.yy < 150)
-                z[hair] = np.nan
+                z[mask & (self.yy < 150)] = np.nan  # hair
         return img, z
 
 
@@ -227,15 +237,26 @@ def test_rgbd_depth_holes_follow_the_documented_rules():
     assert not r.mask[scene.window].any()  # a never-measured window is not the person
 
 
-def test_lighting_change_does_not_flood_the_mask():
+SIDE_LIGHT = np.linspace(1.35, 0.7, W, dtype=np.float32)[None, :, None] * np.array(
+    [0.9, 1.0, 1.1], np.float32)
+
+
+@pytest.mark.parametrize("depth,gain", [(True, (0.65, 0.8, 1.05)), (False, (0.65, 0.8, 1.05)),
+                                        (False, SIDE_LIGHT)],
+                         ids=["rgbd-global", "mono-global", "mono-side-light"])
+def test_lighting_change_does_not_flood_the_mask(depth, gain):
+    # a sudden change of exposure and white balance (or a light from one side) at frame 50
     scene = Scene(np.random.default_rng(4))
-    for depth in (True, False):
-        fg = Foreground(ForegroundOptions(), W, H)
-        res = run(fg, scene, range(0, 80), present_from=30, depth=depth, gain_at=50,
-                  gain=(0.65, 0.8, 1.05))
-        vals = [res[i][0] for i in range(50, 80)]
-        assert min(vals) >= 0.85, (depth, min(vals), np.mean(vals))
-        assert res[50][1].color_mask.mean() < 0.3
+    fg = Foreground(ForegroundOptions(), W, H)
+    res = run(fg, scene, range(0, 75), present_from=30, depth=depth, gain_at=50, gain=gain)
+    vals = [res[i][0] for i in range(50, 75)]
+    assert min(vals) >= 0.85, (min(vals), np.mean(vals))
+    assert res[50][1].color_mask.mean() < 0.3
+    if not depth:  # the same check without the gain field floods the colour-only mask
+        plain = Foreground(ForegroundOptions(normalize_illumination=False), W, H)
+        res = run(plain, scene, range(0, 52), present_from=30, depth=depth, gain_at=50,
+                  gain=gain)
+        assert res[51][0] < 0.6
 
 
 def test_mono_color_only():
@@ -252,13 +273,13 @@ def test_mono_color_only():
 def test_person_present_from_frame_zero_with_a_hint(depth):
     scene = Scene(np.random.default_rng(6))
     fg = Foreground(ForegroundOptions(), W, H)
-    res = run(fg, scene, range(0, 120), present_from=0, depth=depth, hint_margin=25)
+    res = run(fg, scene, range(0, 96), present_from=0, depth=depth, hint_margin=25)
     # the hint is the person's region grown by ~12 px; early frames already give a mask
     assert res[5][0] >= 0.7
-    late = [res[i][0] for i in range(90, 120)]
+    late = [res[i][0] for i in range(76, 96)]
     assert min(late) >= 0.9, (min(late), np.mean(late))
     # the region behind the person got completed as the person moved
-    assert res[119][1].learned_fraction > 0.97
+    assert res[95][1].learned_fraction > 0.97
 
 
 @pytest.mark.parametrize("depth", [True, False])
@@ -267,7 +288,7 @@ def test_person_present_from_frame_zero_with_a_coarse_box_hint(depth):
     scene = Scene(np.random.default_rng(7))
     fg = Foreground(ForegroundOptions(), W, H)
     res = {}
-    for i in range(120):
+    for i in range(96):
         m = scene.person(i)
         img, z = scene.frame(i, m)
         ys, xs = np.nonzero(m)
@@ -275,7 +296,7 @@ def test_person_present_from_frame_zero_with_a_coarse_box_hint(depth):
         box[max(ys.min() - 20, 0):ys.max() + 21, max(xs.min() - 20, 0):xs.max() + 21] = True
         r = fg.process(img, z if depth else None, box)
         res[i] = iou(r.mask, m)
-    late = [res[i] for i in range(90, 120)]
+    late = [res[i] for i in range(76, 96)]
     assert min(late) >= 0.9, (min(late), np.mean(late))
 
 

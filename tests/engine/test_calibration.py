@@ -473,7 +473,7 @@ def test_charuco_rig_recovered_with_partial_views():
         dl, dr = detect(li, board), detect(ri, board)
         assert dl.found and dr.found, k
         err = np.linalg.norm(dl.corners - lt[dl.ids], axis=1)
-        assert np.sqrt(np.mean(err ** 2)) < 0.4
+        assert np.sqrt(np.mean(err ** 2)) < 0.25
         partial += int(not dl.complete)
         views.append(StereoView(f"c{k}", dl, dr))
     assert partial >= 1
@@ -481,6 +481,6 @@ def test_charuco_rig_recovered_with_partial_views():
     cal = sol.calibration
     assert cal.K[0, 0] == pytest.approx(K1[0, 0], rel=0.01)
     assert cal.K2[1, 1] == pytest.approx(K2[1, 1], rel=0.01)
-    assert abs(cal.K[0, 2] - K1[0, 2]) < 8 and abs(cal.K[1, 2] - K1[1, 2]) < 8
-    assert np.linalg.norm(cal.T - T) < 0.005
-    assert sol.rms < 0.4
+    assert abs(cal.K[0, 2] - K1[0, 2]) < 4 and abs(cal.K[1, 2] - K1[1, 2]) < 4
+    assert np.linalg.norm(cal.T - T) < 0.005  # mostly along z, the least constrained
+    assert sol.rms < 0.2

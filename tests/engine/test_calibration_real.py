@@ -162,3 +162,34 @@ def test_bad_inputs_give_one_line_errors(shared_data, tmp_path, capsys):
     assert main(_args(tmp_path, "9x6", tmp_path / "c.yaml")) != 0
     err = capsys.readouterr().err
     assert "left02.jpg: cannot read the image" in err and "Traceback" not in err
+
+
+def test_charuco_board_offline(tmp_path, capsys):
+    """--charuco: rendered ChArUco pairs written as PNG files, calibrated by the command."""
+    from tracker.calibration import BoardSpec
+    from tracker.calibration.synthetic import (SyntheticRig, TextureRenderer, charuco_texture,
+                                               default_poses, render_charuco_stereo)
+
+    board = BoardSpec(7, 5, 0.03, charuco="5X5_100")
+    rig = SyntheticRig()
+    K1, D1, K2, D2, _, T = rig.matrices()
+    size = (rig.width, rig.height)
+    ren = (TextureRenderer(K1, D1, size, 2), TextureRenderer(K2, D2, size, 2))
+    tex, A = charuco_texture(board)
+    rng = np.random.default_rng(8)
+    for k, (rv, tv) in enumerate(default_poses(12, rng, board, rig)):
+        li, ri, _, _ = render_charuco_stereo(board, rig, ren, tex, A, rv, tv, rng)
+        cv2.imwrite(str(tmp_path / f"left{k:02d}.png"), li)
+        cv2.imwrite(str(tmp_path / f"right{k:02d}.png"), ri)
+    out = tmp_path / "calib.yaml"
+    rc = main(["calibrate", "--left", str(tmp_path / "left*.png"), "--right",
+               str(tmp_path / "right*.png"), "--board", "7x5", "--square", "0.03",
+               "--charuco", "5X5_100", "--output", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "ChArUco 5X5_100" in text and "board found in both images of 12 of 12 pairs" in text
+    cal = Calibration.load(out)
+    assert cal.meta["board"] == "7x5 charuco 5X5_100"
+    assert cal.K[0, 0] == pytest.approx(K1[0, 0], rel=0.01)
+    assert np.linalg.norm(cal.T - T) < 0.003
+    assert "warning" not in text  # a well-posed set passes every check

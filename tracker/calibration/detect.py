@@ -15,7 +15,9 @@ class DetectOptions:
 
     ``search_width``: images wider than this are searched downscaled (fast), the corners are
     then refined at full resolution. ``subpix_max_half_window``: the half-size of the
-    ``cornerSubPix`` window is a third of the smallest corner spacing, capped by this.
+    ``cornerSubPix`` window is a third of the smallest corner spacing, capped by this (by
+    ``charuco_max_half_window`` on ChArUco boards: measured on rendered boards, 3 px gives
+    0.11 px RMS, 8 px 0.27 px, while chessboards keep improving up to 8 px).
     ``edge_margin_px``: a board with a corner closer than this to the image edge is *partial*
     (part of it may be cut off, so the outer corners are unreliable).
     """
@@ -24,6 +26,7 @@ class DetectOptions:
     fast_check: bool = False  # True: quicker rejection of board-less frames, but misses some boards
     subpix_min_half_window: int = 2
     subpix_max_half_window: int = 8
+    charuco_max_half_window: int = 3  # a larger window reaches the markers and drifts
     subpix_iterations: int = 40
     subpix_epsilon: float = 1e-3
     edge_margin_px: float = 8.0  # ROS camera_calibration uses 8 px too
@@ -34,6 +37,8 @@ class DetectOptions:
             raise ValueError("search_width must be at least 160 px")
         if not (1 <= self.subpix_min_half_window <= self.subpix_max_half_window):
             raise ValueError("need 1 <= subpix_min_half_window <= subpix_max_half_window")
+        if self.charuco_max_half_window < self.subpix_min_half_window:
+            raise ValueError("charuco_max_half_window must be >= subpix_min_half_window")
         if self.subpix_iterations < 1 or self.subpix_epsilon <= 0:
             raise ValueError("subpix_iterations >= 1 and subpix_epsilon > 0 are required")
         if self.edge_margin_px < 0 or self.charuco_min_corners < 4:
@@ -109,8 +114,8 @@ def refine(gray: np.ndarray, corners: np.ndarray, ids: np.ndarray, board: BoardS
     import cv2
 
     spacing = min_spacing(corners, ids, board)
-    half = int(np.clip(np.floor(spacing / 3.0), options.subpix_min_half_window,
-                       options.subpix_max_half_window))
+    cap = options.charuco_max_half_window if board.charuco else options.subpix_max_half_window
+    half = int(np.clip(np.floor(spacing / 3.0), options.subpix_min_half_window, cap))
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, options.subpix_iterations,
             options.subpix_epsilon)
     pts = np.ascontiguousarray(corners, dtype=np.float32).reshape(-1, 1, 2)

@@ -52,7 +52,6 @@ SKIN_TONES: dict[str, tuple[float, float, float]] = {
     "deep": (86.0, 141.0, 145.0),
 }
 
-HAIR = ("#2b2018", "#3b2a1e", "#1a1614", "#6b4a2b", "#8a6a3f", "#9a8f86", "#4a3020")
 SHIRTS = ("#1f2f4f", "#3a3a3e", "#8c1d1d", "#2f5d3a", "#d9d9d2", "#1b1b1d", "#2d5f9a",
           "#5a1e32", "#b08a2a", "#1f6b6b", "#6e6e74", "#4b3a6e")
 BEIGE_SHIRTS = ("#d8b99a", "#cfae8c", "#e0c4a8")
@@ -100,13 +99,25 @@ def head_texture(tone: str, face_index: int = 0) -> tuple[np.ndarray, np.ndarray
     lin = srgb_to_linear(out)
     skin = _box_mean(lin, meta["skin_boxes"]).astype(np.float32)
     hair = _box_mean(lin, [meta["hair_box"]]).astype(np.float32)
-    # replace background/collar beside and below the jaw by skin, feathered
+    # the photo's background (connected to the border) becomes hair above, skin below; the
+    # collar outside the jaw becomes skin; both feathered
+    flood = np.zeros((h + 2, w + 2), np.uint8)
+    tol = (meta["flood_tolerance"],) * 3
+    for sx, sy in meta["border_seeds"]:
+        cv2.floodFill(img.copy(), flood, (int(sx), int(sy)), 0, tol, tol,
+                      cv2.FLOODFILL_MASK_ONLY | 4 | (1 << 8))
+    bg = cv2.GaussianBlur((flood[1:-1, 1:-1] > 0).astype(np.float32), (0, 0), 1.5)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     jx, jy, jax, jay = meta["jaw"]
     rj = np.sqrt(((xx - jx) / jax) ** 2 + ((yy - jy) / jay) ** 2)
-    below = np.clip((yy - meta["fill_below_row"]) / 12.0, 0, 1)
-    outside = np.clip((rj - 0.97) / 0.08, 0, 1) * below
-    lin = lin * (1 - outside[..., None]) + skin * outside[..., None]
+    below = np.clip((yy - meta["fill_below_row"]) / 10.0, 0, 1)
+    collar = np.clip((rj - 0.97) / 0.08, 0, 1) * below
+    upper = np.clip((meta["hair_until_row"] - yy) / 10.0, 0, 1)[..., None]
+    fill = upper * hair + (1 - upper) * skin
+    grain = 1.0 + 0.25 * (cv2.GaussianBlur(np.random.default_rng(0).standard_normal((h, w)).astype(np.float32),
+                                          (0, 0), 1.0))[..., None]
+    lin = lin * (1 - bg[..., None]) + fill * grain * bg[..., None]
+    lin = lin * (1 - collar[..., None]) + skin * collar[..., None]
     return lin.astype(np.float32), skin, hair
 
 
@@ -130,7 +141,7 @@ def sample_look(rng: np.random.Generator, *, beige: bool = False, short_sleeves:
                 tone: str | None = None) -> Look:
     tone = tone or str(rng.choice(list(SKIN_TONES)))
     face, skin, hair_tex = head_texture(tone)
-    hair = 0.5 * rgb(str(rng.choice(HAIR))) + 0.5 * hair_tex * 0.6
+    hair = hair_tex * np.float32(rng.uniform(0.75, 1.0))
     if beige:
         shirt = rgb(str(rng.choice(BEIGE_SHIRTS)))
         pattern = "plain"

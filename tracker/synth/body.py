@@ -125,10 +125,11 @@ def pose_skeleton(p: dict[str, float], dims: BodyDims, cam_R: np.ndarray, camera
         th_b = th_a + unit(lat * 0.8 + f * 0.6) * (0.05 * s)
         prims.append(Prim(CAPSULE, "skin", f"{side}_hand", a=th_a, b=th_b, r=0.012 * s))
         prims.append(Prim(ELLIPSOID, sleeve, f"{side}_shoulder", c=S + Rb @ np.array([-sign * 0.01 * s, 0.0, 0]),
-                          R=Rb, radii=np.array([0.055, 0.052, 0.055]) * s))
+                          R=Rb, radii=np.array([0.05, 0.05, 0.052]) * s))
     # trunk
-    prims.append(Prim(CAPSULE, "shirt", "torso", a=S_l + Rb @ np.array([-0.03 * s, 0.015 * s, 0]),
-                      b=S_r + Rb @ np.array([0.03 * s, 0.015 * s, 0]), r=0.06 * s))
+    for S, sign in ((S_l, 1.0), (S_r, -1.0)):  # sloping shoulders (trapezius) from the neck
+        prims.append(Prim(CAPSULE, "shirt", "torso", a=N + Rb @ np.array([sign * 0.05 * s, 0.02 * s, 0.005]),
+                          b=S + Rb @ np.array([-sign * 0.025 * s, 0.02 * s, 0.0]), r=0.055 * s))
     prims.append(Prim(ELLIPSOID, "shirt", "torso", c=N + Rb @ np.array([0, 0.15 * s, 0.0]), R=Rb,
                       radii=np.array([0.175, 0.19, 0.105]) * s))
     prims.append(Prim(ELLIPSOID, "shirt", "torso", c=P + Rb @ np.array([0, -0.15 * s, 0.0]), R=Rb,

@@ -237,8 +237,13 @@ def reach_block(sc: Script, until: float, speed: str = "calm", cross: bool = Fal
     rng = sc.rng
     t = sc.t
     dur_rng = {"calm": (28, 55), "fast": (7, 13)}[speed]
+    chin_at = t + rng.uniform(0.15, 0.5) * max(until - t, 0.0)  # at least one hand-at-chin rest
+    chin_done = False
     while t < until - 10:
         r = rng.random()
+        if not chin_done and t >= chin_at and until - t > 120:
+            r = 0.8
+        chin_done = chin_done or 0.74 <= r < 0.84
         d = float(rng.uniform(*dur_rng))
         if r < 0.45:  # reach with one or both hands
             sides = ["left", "right"] if rng.random() < 0.3 else [str(rng.choice(["left", "right"]))]
@@ -249,7 +254,7 @@ def reach_block(sc: Script, until: float, speed: str = "calm", cross: bool = Fal
                 sc.hand(side, t, d, out, down, fwd, swivel=rng.uniform(-0.6, 0.6))
             t += d + rng.uniform(0, 20 if speed == "calm" else 4)
         elif r < 0.62:  # head turns far (beyond a frontal detector) and tilts
-            yaw = rng.choice([-1, 1]) * rng.uniform(0.5, 1.05)
+            yaw = rng.choice([-1, 1]) * rng.uniform(0.5, 1.15)
             sc.move(t, d, head_yaw=yaw, head_pitch=rng.uniform(-0.3, 0.3), head_roll=rng.uniform(-0.2, 0.2))
             sc.move(t + d + rng.uniform(10, 30), rng.uniform(20, 40), head_yaw=rng.uniform(-0.15, 0.15),
                     head_pitch=rng.uniform(-0.08, 0.08), head_roll=0.0)

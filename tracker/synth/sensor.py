@@ -40,9 +40,10 @@ class ColorSensorOptions:
 class DepthSensorOptions:
     noise_k: float = 2.85e-3  # sigma = noise_k * z^2 (metres)
     min_range: float = 0.5
-    max_range: float = 4.5
+    max_range: float = 6.0
     projector_baseline: float = 0.075  # metres to the projector, on the camera's +x side
-    edge_jump: float = 0.05  # a depth step (metres) counted as an edge
+    edge_jump: float = 0.05  # a depth step (metres) counted as an edge ...
+    edge_rel: float = 0.06  # ... and at least this share of the nearer depth (slanted floors aren't edges)
     edge_hole_prob: float = 0.55
     dropout_prob: float = 0.004
     shadow_steps: int = 12  # horizontal search steps for the projector's shadow
@@ -133,7 +134,8 @@ class DepthSensor:
 
     def edges(self, z: np.ndarray) -> np.ndarray:
         k = np.ones((3, 3), np.uint8)
-        return (cv2.dilate(z, k) - cv2.erode(z, k)) > self.o.edge_jump
+        lo = cv2.erode(z, k)
+        return (cv2.dilate(z, k) - lo) > np.maximum(np.float32(self.o.edge_jump), np.float32(self.o.edge_rel) * lo)
 
     def capture(self, z: np.ndarray, holes: np.ndarray, dropout: np.ndarray,
                 rng: np.random.Generator, depth_scale: float = 0.001) -> np.ndarray:

@@ -292,7 +292,7 @@ class GestureRecognizer:
         o = self.options
         self.transitions = []
         torso, head = s.get("torso"), s.get("head")
-        if not s.person or torso is None:
+        if not s.person:
             if self._lost_since is None:
                 self._lost_since = s.t
             if s.t - self._lost_since >= o.person_lost_s:
@@ -314,7 +314,8 @@ class GestureRecognizer:
             candidates += [(e, False) for e in self._hand_gestures(self._hands[name], s, head)]
         candidates += [(e, False) for e in self._two_hand_gestures(s)]
         self._engage_hand = None
-        self._update_engagement(s, torso, candidates)
+        if torso is not None:  # an unsure torso leaves the engagement as it is
+            self._update_engagement(s, torso, candidates)
         if self._engage_hand is not None:
             candidates.append((self._event(s, "engage", self._engage_hand, 1.0), True))
         candidates += [(e, False) for e in self._update_pointer(s)]

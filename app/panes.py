@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6 import QtCore, QtGui, QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 from tracker.types import JOINTS, SKELETON_EDGES, Status, TrackResult
 
@@ -219,6 +219,7 @@ class Banner(QtWidgets.QFrame):
     def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("faultBanner")
+        self.reason = ""
         self.setStyleSheet("#faultBanner { background: #7a1f1f; } QLabel { color: white; }")
         lay = QtWidgets.QHBoxLayout(self)
         lay.setContentsMargins(8, 4, 8, 4)
@@ -237,7 +238,7 @@ class Banner(QtWidgets.QFrame):
         self.hide()
 
     def show_fault(self, reason: str, log_file: str) -> None:
-        self.label.setText(f"<b>{QtGui.QGuiApplication.translate('bodydesk', 'Problem')}:</b> "
+        self.label.setText("<b>Problem:</b> "
                            f"{_esc(reason)}<br><small>details: {_esc(log_file)}</small>")
         self.reason = reason
         self.show()

@@ -18,7 +18,6 @@ sits at the origin looking along +y, and the floor grid lies :data:`FLOOR_BELOW_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 

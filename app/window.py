@@ -20,7 +20,7 @@ from .plots import PlotsPanel
 from .scene import SceneView, make_scene_view, open_in_open3d_viewer
 from .settings_panel import SettingsPanel, options_from_dict, options_to_dict
 from .settings_store import SettingsStore
-from .worker import SourceOpened, Update, Worker, log_path
+from .worker import SourceOpened, Update, Worker
 
 log = logging.getLogger("bodydesk.gui")
 

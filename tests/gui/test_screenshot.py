@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PySide6 import QtGui
 
 from app.main import grab_window
@@ -40,6 +41,7 @@ def test_the_window_grab_includes_the_3d_pane(make_window, qtbot):
     assert len(np.unique(gl.reshape(-1, 3)[::7], axis=0)) > 50
 
 
+@pytest.mark.slow
 def test_the_command_saves_a_screenshot_and_exits_0(tmp_path):
     out = tmp_path / "shot.png"
     env = dict(os.environ, BODYDESK_CONFIG_DIR=str(tmp_path / "cfg"),

@@ -52,6 +52,7 @@ class _ImagePane(pg.GraphicsLayoutWidget):
         self.setBackground("#202020")
         self.boxes, self.images, self.points, self.outlines, self.history = [], [], [], [], []
         self._labels: list[pg.TextItem] = []
+        self.targets: list[pg.PlotCurveItem] = []
         for i, t in enumerate(titles):
             vb = self.addViewBox(row=0, col=i)
             vb.setAspectLocked(True)
@@ -62,6 +63,9 @@ class _ImagePane(pg.GraphicsLayoutWidget):
             vb.addItem(img)
             hist = pg.PlotCurveItem(pen=pg.mkPen((90, 170, 255, 150), width=1), connect="finite")
             vb.addItem(hist)
+            target = pg.PlotCurveItem(pen=pg.mkPen((255, 214, 0), width=3,
+                                                   style=QtCore.Qt.PenStyle.DashLine))
+            vb.addItem(target)
             outline = pg.PlotCurveItem(pen=pg.mkPen((0, 230, 0), width=2))
             vb.addItem(outline)
             pts = pg.ScatterPlotItem(size=6, pen=pg.mkPen(None), brush=pg.mkBrush(0, 230, 0))
@@ -73,6 +77,7 @@ class _ImagePane(pg.GraphicsLayoutWidget):
             self.points.append(pts)
             self.outlines.append(outline)
             self.history.append(hist)
+            self.targets.append(target)
             self._labels.append(label)
         self._shape: list[tuple[int, int] | None] = [None] * len(titles)
 
@@ -106,6 +111,18 @@ class _ImagePane(pg.GraphicsLayoutWidget):
         x = np.tile([0.0, float(w)], len(ys))
         y = np.repeat(ys, 2)
         self.outlines[i].setData(x, y, connect="pairs", pen=pg.mkPen(colour, width=1))
+
+    def show_target(self, i: int, region) -> None:
+        """A dashed box where the board should go next (fractions of the image), or none."""
+        if region is None or self._shape[i] is None:
+            self.targets[i].setData([], [])
+            return
+        h, w = self._shape[i]
+        x0, y0, x1, y1 = region
+        m = 3.0  # keep the box inside the image so that it stays visible
+        xs = np.array([x0, x1, x1, x0, x0]) * w
+        ys = np.array([y0, y0, y1, y1, y0]) * h
+        self.targets[i].setData(np.clip(xs, m, w - m), np.clip(ys, m, h - m))
 
     def show_history(self, i: int, outlines) -> None:
         xs, ys = [], []
@@ -229,6 +246,7 @@ class CapturePage(QtWidgets.QWidget):
                     except ValueError:
                         outline = None
                 self.views.show_corners(i, d.corners if d.found else None, colour, outline)
+            self.views.show_target(0, v.target)
             self.verdict.setText(v.message)
             self.verdict.setStyleSheet("padding: 6px; border-radius: 4px; color: white; "
                                        f"background: {colour};")

@@ -193,6 +193,15 @@ def test_hint_names_the_missing_direction():
     flat = coverage(np.array([[0.0, 0.0, 0.5, 0.0], [1.0, 1.0, 0.5, 0.05]]), opts)
     assert "Tilt" in hint(flat, opts)
     assert "Hold the board" in hint(coverage(np.zeros((0, 4)), opts), opts)
+    # the advice also says where: the left third of the image, or an uncovered cell
+    from tracker.calibration.coverage import advice
+    assert advice(only_right, opts).region == pytest.approx((0.0, 0.0, 1 / 3, 1.0))
+    assert advice(only_top, opts).region == pytest.approx((0.0, 2 / 3, 1.0, 1.0))
+    assert advice(far, opts).region is None
+    done = coverage(np.array([[0.0, 0.0, 0.5, 0.0], [1.0, 1.0, 0.5, 0.6]]), opts)
+    a = advice(done, opts)
+    assert "Coverage is enough" in a.text and "top centre" in a.text
+    assert a.region == pytest.approx((1 / 3, 0.0, 2 / 3, 1 / 3))
 
 
 # ---------------------------------------------------------------------------------- quality

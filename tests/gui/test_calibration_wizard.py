@@ -149,6 +149,9 @@ def test_rejections_are_shown_with_their_reason(make_wizard, qtbot):
     qtbot.waitUntil(lambda: w.capture.count.text() == "Views: 1", timeout=20_000)
     push(sharp, 2)
     qtbot.waitUntil(lambda: "Near-duplicate of view 1" in w.capture.verdict.text(), timeout=20_000)
+    # the hint's target region is drawn on the left view (a closed dashed box)
+    box = w.capture.views.targets[0]
+    assert box.xData is not None and len(box.xData) == 5 and w.capture.hint.text().startswith("Move")
     blank = np.full_like(sharp[0], 128)
     push((sharp[0], blank), 2)
     qtbot.waitUntil(lambda: "right camera does not see" in w.capture.verdict.text(), timeout=20_000)

@@ -148,30 +148,51 @@ def coverage(params: np.ndarray, options: CoverageOptions = CoverageOptions()) -
 _CELL_NAMES = {0: ("top", "left"), 1: ("middle", "centre"), 2: ("bottom", "right")}
 
 
-def hint(cov: Coverage, options: CoverageOptions = CoverageOptions()) -> str:
-    """One sentence saying where to move or how to tilt the board next."""
+@dataclass(frozen=True)
+class Advice:
+    """What to do next: a sentence, and where in the image to put the board (``region``:
+    x0, y0, x1, y1 as fractions of the image's width and height; None = anywhere)."""
+
+    text: str
+    region: tuple[float, float, float, float] | None = None
+
+
+def advice(cov: Coverage, options: CoverageOptions = CoverageOptions()) -> Advice:
+    """Where to move or how to tilt the board next: the parameter furthest below its target
+    decides; once every target is met, an image cell no view has covered yet."""
+    g = options.grid
     if cov.n_views == 0:
-        return "Hold the board still where both cameras see all of it."
+        return Advice("Hold the board still where both cameras see all of it.")
     prog = np.asarray(cov.progress)
     req = np.asarray(cov.required)
     short = prog - req
     if np.all(short >= -1e-9):
         empty = np.argwhere(cov.cells == 0)
         if len(empty):
-            return f"Coverage is enough; a view at the {_cell_name(*empty[0], options.grid)} " \
-                   "would still help, or press Calibrate."
-        return "Coverage is enough: press Calibrate (more varied views still help)."
+            iy, ix = (int(v) for v in empty[0])
+            return Advice(f"Coverage is enough; a view at the {_cell_name(iy, ix, g)} would "
+                          "still help, or press Calibrate.", (ix / g, iy / g, (ix + 1) / g, (iy + 1) / g))
+        return Advice("Coverage is enough: press Calibrate (more varied views still help).")
     worst = int(np.argmin(short))
     lo, hi = cov.low[worst], cov.high[worst]
+    third = 1.0 / 3.0
     if worst == 0:
-        return ("Move the board towards the left edge of the image." if lo > 1.0 - hi
-                else "Move the board towards the right edge of the image.")
+        if lo > 1.0 - hi:
+            return Advice("Move the board towards the left edge of the image.", (0.0, 0.0, third, 1.0))
+        return Advice("Move the board towards the right edge of the image.", (1 - third, 0.0, 1.0, 1.0))
     if worst == 1:
-        return ("Move the board towards the top of the image." if lo > 1.0 - hi
-                else "Move the board towards the bottom of the image.")
+        if lo > 1.0 - hi:
+            return Advice("Move the board towards the top of the image.", (0.0, 0.0, 1.0, third))
+        return Advice("Move the board towards the bottom of the image.", (0.0, 1 - third, 1.0, 1.0))
     if worst == 2:
-        return "Bring the board closer to the cameras so that it fills more of the image."
-    return "Tilt the board: turn it about its vertical or horizontal axis (about 30 to 45 degrees)."
+        return Advice("Bring the board closer to the cameras so that it fills more of the image.")
+    return Advice("Tilt the board: turn it about its vertical or horizontal axis "
+                  "(about 30 to 45 degrees).")
+
+
+def hint(cov: Coverage, options: CoverageOptions = CoverageOptions()) -> str:
+    """One sentence saying where to move or how to tilt the board next (see :func:`advice`)."""
+    return advice(cov, options).text
 
 
 def _cell_name(iy: int, ix: int, g: int) -> str:

@@ -17,7 +17,8 @@ import numpy as np
 
 from ..calib import Calibration
 from .board import BoardSpec
-from .coverage import Coverage, CoverageOptions, coverage, hint, param_distance, view_parameters
+from .coverage import (Advice, Coverage, CoverageOptions, advice, coverage, param_distance,
+                       view_parameters)
 from .detect import Detection, DetectOptions, detect, to_gray
 from .quality import edge_width, motion_px, tilt_deg
 from .solve import (AcceptOptions, Progress, SolveOptions, StereoSolution, StereoView,
@@ -104,6 +105,8 @@ class Verdict:
     edge_width: float = float("nan")
     tilt_deg: float = float("nan")
     index: int | None = None  # of the captured view
+    target: tuple[float, float, float, float] | None = None  # where to put the board next
+
 
     @property
     def accepted(self) -> bool:
@@ -150,14 +153,18 @@ class CalibrationSession:
     def ready(self) -> bool:
         return not self.problems()
 
-    def hint(self) -> str:
+    def advice(self) -> Advice:
+        """What to do next, judged on the camera with the poorer coverage."""
         cl, cr = self.coverage()
         worse = cl if np.sum(cl.progress) <= np.sum(cr.progress) else cr
-        h = hint(worse, self.options.coverage)
+        a = advice(worse, self.options.coverage)
         if worse.enough and self.n_views < self.options.accept.min_views:
-            h = (f"{self.options.accept.min_views - self.n_views} more view(s) needed: "
-                 "keep moving and tilting the board.")
-        return h
+            a = Advice(f"{self.options.accept.min_views - self.n_views} more view(s) needed: "
+                       "keep moving and tilting the board.", a.region)
+        return a
+
+    def hint(self) -> str:
+        return self.advice().text
 
     # ------------------------------------------------------------------ frames
     def add_view(self, left: np.ndarray, right: np.ndarray, name: str | None = None) -> Verdict:
@@ -185,8 +192,10 @@ class CalibrationSession:
 
         def verdict(reason: Reason, message: str, **kw) -> Verdict:
             cl, _ = self.coverage()
+            a = self.advice()
             return Verdict(reason=reason, message=message, left=dl, right=dr, coverage=cl,
-                           hint=self.hint(), n_views=self.n_views, ready=self.ready, **kw)
+                           hint=a.text, n_views=self.n_views, ready=self.ready, target=a.region,
+                           **kw)
 
         if not dl.found and not dr.found:
             return verdict(Reason.NO_BOARD, "No board found: show the whole board to both cameras.")

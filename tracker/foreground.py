@@ -30,8 +30,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Mapping
 
 import cv2
@@ -75,8 +77,9 @@ class ForegroundOptions:
     #: nearer than the background by more than this: foreground on depth alone, colour not asked
     #: (``math.inf`` gives the paper's plain AND of the two masks)
     strong_depth_margin_m: float = 0.30
-    #: a pixel with no measurement now counts as depth-foreground only within this radius of
-    #: measured depth-foreground pixels (hair, silhouette edges: Kinect holes hug the person)
+    #: a pixel with no measurement now is a foreground candidate within this radius of measured
+    #: depth-foreground pixels (hair, silhouette edges: depth holes hug the person); a
+    #: candidate is foreground only if the colour model (not an abstention) confirms it
     hole_radius: int = 3
     #: where no background depth is known and none can be interpolated, a measured pixel is
     #: depth-foreground when nearer than this (the distance band a seated user occupies)
@@ -123,6 +126,15 @@ class ForegroundOptions:
     #: connected components smaller than this share of the processing image are dropped (0: off)
     min_blob_fraction: float = 0.002
 
+    @classmethod
+    def paper(cls, **overrides) -> "ForegroundOptions":
+        """The paper's section 3.2 as published: a static background (no adaptation, no
+        illumination correction) and the plain AND of the depth and colour masks."""
+        base = dict(adapt_rate=0.0, depth_adapt_rate=0.0, normalize_illumination=False,
+                    strong_depth_margin_m=math.inf)
+        base.update(overrides)
+        return cls(**base)
+
     def __post_init__(self) -> None:
         def need(cond: bool, what: str) -> None:
             if not cond:
@@ -156,21 +168,50 @@ class ForegroundOptions:
         need(self.use_depth or self.use_color, "use_depth and use_color cannot both be off")
 
 
+def _nearest_up(m: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    if (m.shape[1], m.shape[0]) == size:
+        out = m.copy()
+    else:
+        out = cv2.resize(m.view(np.uint8), size, interpolation=cv2.INTER_NEAREST).view(bool)
+    out.flags.writeable = False
+    return out
+
+
 @dataclass(frozen=True)
 class ForegroundResult:
-    """One frame's foreground. Masks are HxW bool at the input resolution, read-only."""
+    """One frame's foreground. Masks are HxW bool at the input resolution, read-only.
+
+    ``mask`` is the stage's answer. ``color_mask`` (the colour model's own vote, including its
+    rules for pixels without a model) and ``depth_mask`` (the depth model's vote on measured
+    pixels, rules 1-2 of :func:`depth_decision`; ``None`` without depth) are upsampled from the
+    processing resolution on first access only, so a caller that does not look at them does not
+    pay for them.
+    """
 
     mask: np.ndarray
-    color_mask: np.ndarray
-    depth_mask: np.ndarray | None
     ready: bool  # the initial learning is complete
     learned_fraction: float  # share of pixels with a background estimate (colour, else depth)
     timings_ms: Mapping[str, float] = field(default_factory=dict)
+    color_small: np.ndarray | None = field(default=None, repr=False)  # processing resolution
+    depth_small: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        for a in (self.mask, self.color_mask, self.depth_mask):
+        self.mask.flags.writeable = False
+        for a in (self.color_small, self.depth_small):
             if a is not None:
                 a.flags.writeable = False
+
+    @cached_property
+    def color_mask(self) -> np.ndarray:
+        if self.color_small is None:
+            return self.mask
+        return _nearest_up(self.color_small, (self.mask.shape[1], self.mask.shape[0]))
+
+    @cached_property
+    def depth_mask(self) -> np.ndarray | None:
+        if self.depth_small is None:
+            return None
+        return _nearest_up(self.depth_small, (self.mask.shape[1], self.mask.shape[0]))
 
 
 # ---------------------------------------------------------------------------- pure functions
@@ -528,14 +569,12 @@ class Foreground:
         # ---------------- upsample
         t5 = time.perf_counter()
         full_mask = self._upsample(mask, smooth=True)
-        full_color = self._upsample(color_vote) if color_vote is not None else full_mask
-        full_depth = self._upsample(depth_vote) if depth_vote is not None else None
         times["upsample"] = (time.perf_counter() - t5) * 1e3
         known = self._c_model if use_color else np.isfinite(self._z_mean) | self._z_hole
         times["total"] = (time.perf_counter() - t0) * 1e3
-        return ForegroundResult(mask=full_mask, color_mask=full_color, depth_mask=full_depth,
-                                ready=self.ready, learned_fraction=float(known.mean()),
-                                timings_ms=times)
+        return ForegroundResult(mask=full_mask, ready=self.ready,
+                                learned_fraction=float(known.mean()), timings_ms=times,
+                                color_small=color_vote, depth_small=depth_vote)
 
     # ------------------------------------------------------------------ internals
     def _downsample(self, img: np.ndarray) -> np.ndarray:
@@ -704,31 +743,45 @@ class Foreground:
 # --------------------------------------------------------------------------------- benchmark
 def bench(frames: int = 300, width: int = 640, height: int = 480, depth: bool = True,
           options: ForegroundOptions | None = None, seed: int = 0) -> dict[str, float]:
-    """Median per-frame milliseconds of :meth:`Foreground.process` on a synthetic moving blob."""
+    """Median per-frame milliseconds of :meth:`Foreground.process` on a synthetic moving blob.
+
+    The frames (a textured wall with sensor noise, a blob nearer than it) are made before timing
+    and cycled. Returns the per-part medians of ``timings_ms`` plus ``wall`` (perf_counter) and
+    ``cpu`` (this thread's CPU time, which a busy machine inflates less) around each call.
+    """
     rng = np.random.default_rng(seed)
     o = options or ForegroundOptions()
     bg = rng.integers(40, 220, (height // 8, width // 8, 3), dtype=np.uint8)
     bg = cv2.resize(bg, (width, height), interpolation=cv2.INTER_LINEAR)
     zbg = np.full((height, width), 2.5, np.float32)
-    fg = Foreground(o, width, height)
     yy, xx = np.mgrid[0:height, 0:width]
-    per: dict[str, list[float]] = {}
-    for i in range(frames):
+    bank = []
+    for i in range(60):
         cx = width * (0.3 + 0.4 * (0.5 + 0.5 * math.sin(i / 20.0)))
         blob = ((xx - cx) ** 2 / (width * 0.12) ** 2 + (yy - height * 0.55) ** 2
                 / (height * 0.3) ** 2) < 1
-        img = bg.copy()
-        noise = rng.integers(-3, 4, img.shape)
-        img = np.clip(img.astype(np.int16) + noise, 0, 255).astype(np.uint8)
-        if i >= o.learn_frames:
-            img[blob] = (60, 90, 170)
-        z = zbg.copy() if depth else None
-        if z is not None and i >= o.learn_frames:
-            z[blob] = 1.2
-        r = fg.process(img, z)
-        if i >= o.learn_frames:
-            for k, v in r.timings_ms.items():
-                per.setdefault(k, []).append(v)
+        img = np.clip(bg.astype(np.int16) + rng.integers(-3, 4, bg.shape), 0, 255
+                      ).astype(np.uint8)
+        img[blob] = (60, 90, 170)
+        z = zbg.copy()
+        z[blob] = 1.2
+        z[rng.random(z.shape) < 0.02] = np.nan
+        bank.append((img, z))
+    empty = [(np.clip(bg.astype(np.int16) + rng.integers(-3, 4, bg.shape), 0, 255
+                      ).astype(np.uint8), zbg) for _ in range(4)]
+    fg = Foreground(o, width, height)
+    for i in range(o.learn_frames):
+        img, z = empty[i % len(empty)]
+        fg.process(img, z if depth else None)
+    per: dict[str, list[float]] = {"wall": [], "cpu": []}
+    for i in range(frames):
+        img, z = bank[i % len(bank)]
+        w0, c0 = time.perf_counter(), time.thread_time()
+        r = fg.process(img, z if depth else None)
+        per["cpu"].append((time.thread_time() - c0) * 1e3)
+        per["wall"].append((time.perf_counter() - w0) * 1e3)
+        for k, v in r.timings_ms.items():
+            per.setdefault(k, []).append(v)
     return {k: float(np.median(v)) for k, v in per.items()}
 
 
@@ -746,8 +799,9 @@ def main(argv: list[str] | None = None) -> int:
     res = bench(frames=a.frames, depth=not a.mono,
                 options=ForegroundOptions(processing_width=a.processing_width))
     kind = "mono" if a.mono else "rgbd"
-    print(f"foreground {kind} 640x480 at processing width {a.processing_width}, "
-          f"median over {a.frames} frames (ms):")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"foreground {kind} 640x480 at processing width {a.processing_width}, median over "
+          f"{a.frames} frames (ms); {os.cpu_count()} cores, load average {load:.1f}:")
     for k, v in res.items():
         print(f"  {k:10s} {v:7.3f}")
     return 0

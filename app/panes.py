@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
+import cv2
 import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
@@ -26,6 +27,8 @@ STATUS_COLORS: Mapping[str, tuple[int, int, int]] = {
 }
 #: Depth pane's colour scale, metres.
 DEPTH_RANGE_M = (0.5, 4.5)
+#: The depth and foreground panes show every n-th pixel (they are drawn small).
+SMALL_PANE_STEP = 2
 #: The particle cloud's weight colour map.
 PARTICLE_CMAP = "viridis"
 
@@ -60,9 +63,14 @@ class _ImagePane(pg.GraphicsLayoutWidget):
             self.view.setRange(QtCore.QRectF(0, 0, w, h), padding=0.0)
             self.message.setPos(w / 2, h / 2)
 
-    def show_image(self, rgb: np.ndarray) -> None:
-        self.image.setImage(rgb, autoLevels=False, levels=(0, 255))
-        self._fit(rgb.shape[1], rgb.shape[0])
+    def show_image(self, rgb: np.ndarray, full_size: tuple[int, int] | None = None) -> None:
+        """Show an RGB uint8 image; ``full_size`` (w, h) when ``rgb`` is a reduced copy of it."""
+        w, h = full_size or (rgb.shape[1], rgb.shape[0])
+        # uint8 with no levels: pyqtgraph hands the bytes to QImage without rescaling
+        self.image.setImage(rgb, autoLevels=False, levels=None)
+        if full_size is not None:
+            self.image.setRect(QtCore.QRectF(0, 0, w, h))
+        self._fit(w, h)
         self.updates += 1
 
 
@@ -102,7 +110,7 @@ class ColorPane(_ImagePane):
         self._mirror = on
 
     def draw(self, color_bgr: np.ndarray, result: TrackResult | None) -> None:
-        self.show_image(color_bgr[:, :, ::-1])
+        self.show_image(cv2.cvtColor(color_bgr, cv2.COLOR_BGR2RGB))
         self.draw_overlays(result)
 
     def draw_overlays(self, result: TrackResult | None) -> None:
@@ -166,12 +174,13 @@ class ColorPane(_ImagePane):
 
 
 def colorize_depth(depth_m: np.ndarray, lo: float, hi: float, lut: np.ndarray) -> np.ndarray:
-    """HxW metres (NaN unknown) -> HxWx3 uint8 through ``lut`` (256x3); unknown is black."""
-    d = np.nan_to_num(depth_m, nan=0.0, posinf=0.0, neginf=0.0)
-    idx = np.clip((d - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
-    out = lut[idx]
-    out[~(d > 0)] = 0
-    return out
+    """HxW metres (NaN unknown) -> HxWx3 uint8 through ``lut`` (256x3).
+
+    Unknown depth, and depth at or below ``lo``, take ``lut[0]`` (the pane makes it black)."""
+    d = np.array(depth_m, dtype=np.float32)  # a copy: patchNaNs works in place
+    cv2.patchNaNs(d, 0.0)
+    idx = cv2.convertScaleAbs(d, alpha=255.0 / (hi - lo), beta=-lo * 255.0 / (hi - lo))
+    return cv2.LUT(cv2.merge([idx, idx, idx]), lut.reshape(256, 1, 3))
 
 
 class DepthPane(_ImagePane):
@@ -181,17 +190,21 @@ class DepthPane(_ImagePane):
         super().__init__("depth", parent)
         self.cmap = pg.colormap.get("turbo")
         self._lut = self.cmap.getLookupTable(0.0, 1.0, 256, alpha=False).astype(np.uint8)
+        self._lut[0] = 0  # unknown depth is black
         self.bar = pg.ColorBarItem(values=DEPTH_RANGE_M, colorMap=self.cmap, interactive=False,
                                    label="metres", width=12)
         self.addItem(self.bar, row=1, col=1)
 
     def draw(self, depth_m: np.ndarray | None, shape: tuple[int, int]) -> None:
         if depth_m is None:
-            self.show_image(np.zeros((shape[0], shape[1], 3), dtype=np.uint8))
+            self.show_image(np.zeros((2, 2, 3), np.uint8), full_size=(shape[1], shape[0]))
             self.message.setText("no depth for this source")
             return
         self.message.setText("")
-        self.show_image(colorize_depth(np.asarray(depth_m), *DEPTH_RANGE_M, self._lut))
+        d = np.asarray(depth_m)
+        step = SMALL_PANE_STEP
+        self.show_image(colorize_depth(d[::step, ::step], *DEPTH_RANGE_M, self._lut),
+                        full_size=(d.shape[1], d.shape[0]))
 
 
 class ForegroundPane(_ImagePane):
@@ -202,13 +215,16 @@ class ForegroundPane(_ImagePane):
 
     def draw(self, color_bgr: np.ndarray, mask: np.ndarray | None) -> None:
         if mask is None or mask.shape != color_bgr.shape[:2]:
-            self.show_image(np.zeros_like(color_bgr))
+            self.show_image(np.zeros((2, 2, 3), np.uint8), full_size=(color_bgr.shape[1],
+                                                                      color_bgr.shape[0]))
             self.message.setText("no foreground yet")
             return
         self.message.setText("")
-        out = (color_bgr[:, :, ::-1] // 5)
-        out[mask] = color_bgr[:, :, ::-1][mask]
-        self.show_image(out)
+        step = SMALL_PANE_STEP
+        rgb = cv2.cvtColor(color_bgr[::step, ::step], cv2.COLOR_BGR2RGB)
+        out = rgb >> 2  # the background dimmed
+        np.copyto(out, rgb, where=mask[::step, ::step, None])
+        self.show_image(out, full_size=(color_bgr.shape[1], color_bgr.shape[0]))
 
 
 class Banner(QtWidgets.QFrame):

@@ -44,6 +44,8 @@ class EvalOptions:
     settle_s: float = 0.5  # scoring starts this long after each entry
     radius_factor: float = 0.5  # correct within this times the larger side of the true box
     require_shoulders: bool = True  # "in view" needs both shoulders inside the image
+    border_px: float = 1.0  # the head's box must keep this far from the image's edges (a box
+    #                         clipped by the border touches it)
     gesture_before_s: float = 0.25  # an event may come this early before a label's end...
     gesture_after_s: float = 1.0  # ...and this late after it
     ignore_events: tuple[str, ...] = ("dwell_click", "push_click")  # pointer events: not scored
@@ -51,6 +53,8 @@ class EvalOptions:
     def __post_init__(self) -> None:
         if not (self.settle_s >= 0 and math.isfinite(self.settle_s)):
             raise ConfigError(f"eval options: settle_s must be >= 0, got {self.settle_s}")
+        if not self.border_px >= 0:
+            raise ConfigError(f"eval options: border_px must be >= 0, got {self.border_px}")
         if not self.radius_factor > 0:
             raise ConfigError(f"eval options: radius_factor must be > 0, got {self.radius_factor}")
         if self.gesture_before_s < 0 or self.gesture_after_s < 0:
@@ -435,10 +439,11 @@ def _inside(uv: Sequence[float], size: tuple[int, int] | None) -> bool:
 
 
 def in_view(gt: GroundTruthFrame, image_size: tuple[int, int] | None,
-            require_shoulders: bool = True) -> bool:
-    """The person is fully in view: present, head visible with its box inside the image, and
-    (by default) both shoulders visible inside the image. ``image_size`` = (width, height);
-    without it only visibility is checked."""
+            require_shoulders: bool = True, border_px: float = 1.0) -> bool:
+    """The person is fully in view: present, head visible with its box inside the image at least
+    ``border_px`` from its edges (the image spans -0.5 .. width - 0.5), and (by default) both
+    shoulders visible inside the image. ``image_size`` = (width, height); without it only
+    visibility is checked."""
     if not gt.person:
         return False
     head = gt.joints.get("head")
@@ -446,7 +451,9 @@ def in_view(gt: GroundTruthFrame, image_size: tuple[int, int] | None,
         return False
     if image_size is not None:
         x, y, w, h = head.box
-        if not (_inside((x, y), image_size) and _inside((x + w, y + h), image_size)):
+        W, H = image_size
+        b = border_px
+        if not (x >= b - 0.5 and y >= b - 0.5 and x + w <= W - 0.5 - b and y + h <= H - 0.5 - b):
             return False
     if require_shoulders:
         for s in ("left_shoulder", "right_shoulder"):
@@ -478,7 +485,8 @@ def evaluate(ground_truth: Sequence[GroundTruthFrame], predictions: Predictions 
     preds = _as_predictions(predictions)
     gts = list(ground_truth)
     n = len(gts)
-    view = np.array([in_view(g, image_size, opts.require_shoulders) for g in gts], dtype=bool)
+    view = np.array([in_view(g, image_size, opts.require_shoulders, opts.border_px) for g in gts],
+                    dtype=bool)
     settle = int(math.ceil(opts.settle_s * fps - 1e-9))
 
     # runs of in-view frames -> entries; scored = in view and >= settle frames into the run

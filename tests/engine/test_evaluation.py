@@ -378,3 +378,13 @@ def test_eval_command_bad_inputs(small_recording, tmp_path, capsys):
     p.write_text(json.dumps(_perfect(gt)[0]) + "\n")
     assert main(["eval", str(rec), str(p)]) != 0
     assert "no groundtruth" in capsys.readouterr().err
+
+
+def test_a_head_box_clipped_by_the_border_is_not_in_view():
+    g = _person(0)
+    head = g.joints["head"]
+    for box, ok in (((-0.4, 100.0, 30.0, 40.0), False), ((2.0, 100.0, 30.0, 40.0), True),
+                    ((600.0, 100.0, 39.5, 40.0), False), ((600.0, 100.0, 38.0, 40.0), True),
+                    ((300.0, -0.5, 40.0, 40.0), False)):
+        gg = replace(g, joints={**g.joints, "head": replace(head, box=box)})
+        assert in_view(gg, SIZE) is ok, box

@@ -221,3 +221,37 @@ def box_normal(face: np.ndarray) -> np.ndarray:
     for a in range(3):
         n[..., a] = np.where(ax == a, sign, 0)
     return n
+
+
+# --------------------------------------------------------------------------- shadow rays
+def segments_hit_ellipsoid(o: np.ndarray, D: np.ndarray, c: np.ndarray, R: np.ndarray,
+                           radii: np.ndarray) -> np.ndarray:
+    """Do the segments ``o + s D`` (s in [0, 1], D: (N,3)) cross the ellipsoid?"""
+    M = (R.T / np.asarray(radii)[:, None]).astype(np.float32)
+    op = M @ (np.asarray(o, np.float32) - c.astype(np.float32))
+    dp = D @ M.T
+    a = np.einsum("ij,ij->i", dp, dp)
+    b = dp @ op
+    cc = np.float32(op @ op - 1.0)
+    h = b * b - a * cc
+    sq = np.sqrt(np.maximum(h, 0))
+    return (h > 0) & ((-b - sq) < a) & ((-b + sq) > 0)
+
+
+def segments_hit_capsule(o: np.ndarray, D: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                         r: float) -> np.ndarray:
+    """Do the segments ``o + s D`` come within ``r`` of the segment ``pa``-``pb``?"""
+    o = np.asarray(o, np.float32)
+    e = (pb - pa).astype(np.float32)
+    w0 = o - pa.astype(np.float32)
+    a = np.einsum("ij,ij->i", D, D)
+    b = D @ e
+    c = np.float32(e @ e)
+    d = D @ w0
+    ee = np.float32(e @ w0)
+    den = np.maximum(a * c - b * b, 1e-9)
+    s = np.clip((b * ee - c * d) / den, 0, 1)
+    t = np.clip((b * s + ee) / max(c, 1e-9), 0, 1)
+    s = np.clip((b * t - d) / np.maximum(a, 1e-9), 0, 1)
+    diff = w0[None, :] + D * s[:, None] - e[None, :] * t[:, None]
+    return np.einsum("ij,ij->i", diff, diff) < np.float32(r * r)

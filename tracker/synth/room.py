@@ -228,7 +228,9 @@ def build_room(rng: np.random.Generator, camera_height: float, skin: np.ndarray 
         zz = wz0 + frac * wzl
         boxes.append((np.array([min(wx, wx - sgn * 0.05), wy0, zz - 0.03]),
                       np.array([max(wx, wx - sgn * 0.05), wy1, zz + 0.03]), "skirting"))
-    room.light_pos = np.array([wx - sgn * 0.8, wy0 + 0.2, wz0 + wzl / 2])
+    # the main light: a ceiling lamp in front of the person (sometimes the window side of it)
+    room.light_pos = np.array([float(rng.uniform(-1.2, 1.2)) if rng.random() < 0.6 else wx - sgn * 0.6,
+                               fy - height + float(rng.uniform(0.2, 0.45)), float(rng.uniform(0.2, 1.2))])
     # a door on the other side wall
     dx = right_x if wx < 0 else left_x
     dz = float(rng.uniform(1.6, back_z - 1.0))
@@ -278,23 +280,26 @@ def _face_coords(p: np.ndarray, face: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return a, b
 
 
-def shade(room: Room, p_world: np.ndarray, n_world: np.ndarray) -> np.ndarray:
-    """Irradiance factor (N,) of a point light plus hemispheric ambient at world points."""
+def shade(room: Room, p_world: np.ndarray, n_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Irradiance (N,) of a point light plus hemispheric ambient at world points, and the share
+    of it that comes straight from the light (what a shadow takes away)."""
     l = room.light_pos[None, :] - p_world
     d2 = np.maximum(np.einsum("ij,ij->i", l, l), 0.05)
     ndl = np.maximum(np.einsum("ij,ij->i", n_world, l) / np.sqrt(d2), 0.0)
     direct = room.light_power * ndl / d2
     hemi = room.ambient * (0.75 - 0.25 * n_world[:, 1])
-    return (direct + hemi).astype(np.float32)
+    total = direct + hemi
+    return total.astype(np.float32), (direct / np.maximum(total, 1e-6)).astype(np.float32)
 
 
 def render_room(room: Room, cam: VirtualCamera, R_wc: np.ndarray, t_wc: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Ray-cast the room into ``cam``'s ideal canvas.
 
     ``R_wc``, ``t_wc`` map world points into this camera: ``p_cam = R_wc @ p_world + t_wc``.
-    Returns linear colour (ch,cw,3), camera depth z (ch,cw) and a per-pixel chance of a missing
-    depth measurement (ch,cw) from the surface's material.
+    Returns linear colour (ch,cw,3), camera depth z (ch,cw), a per-pixel chance of a missing
+    depth measurement (ch,cw) from the surface's material, and the share of each pixel's light
+    that comes straight from the point light (ch,cw).
     """
     X, Y = np.meshgrid(cam.xn, cam.yn)
     dc = np.stack([X, Y, np.ones_like(X)], axis=-1).astype(np.float32)
@@ -351,7 +356,7 @@ def render_room(room: Room, cam: VirtualCamera, R_wc: np.ndarray, t_wc: np.ndarr
     color = np.zeros((p.shape[0], 3), np.float32)
     dropout = np.zeros(p.shape[0], np.float32)
     ids = mat_id.ravel()
-    irr = shade(room, p, nrm)
+    irr, direct = shade(room, p, nrm)
     # fake ambient occlusion: darker near the room's edges
     dist = np.minimum.reduce([np.abs(p[:, 1] - room.camera_height), np.abs(p[:, 1] - room.ceiling_y),
                               np.abs(p[:, 2] - room.back_z), np.abs(p[:, 0] - room.left_x),
@@ -369,8 +374,9 @@ def render_room(room: Room, cam: VirtualCamera, R_wc: np.ndarray, t_wc: np.ndarr
         alb = m.albedo(a, b)
         if m.kind == "emissive":
             color[sel] = alb * np.float32(m.emission)
+            direct[sel] = 0.0
         else:
             color[sel] = alb * (irr[sel] * ao[sel])[:, None]
         dropout[sel] = m.depth_dropout
     color = color.reshape(shape + (3,))
-    return color, tbest.astype(np.float32), dropout.reshape(shape)
+    return color, tbest.astype(np.float32), dropout.reshape(shape), direct.reshape(shape)

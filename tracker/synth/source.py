@@ -24,7 +24,7 @@ from ..sources.base import Source, SourceInfo
 from .appearance import Look, sample_look
 from .body import POSE_CHANNELS, BodyDims, Skeleton, pose_skeleton
 from .camera import VirtualCamera
-from .geometry import rot_x, rot_z
+from .geometry import ELLIPSOID, rot_x, rot_z, segments_hit_capsule, segments_hit_ellipsoid
 from .render import Lighting, PersonLayer, render_people
 from .room import Room, build_room, render_room
 from .scenarios import SCENARIOS, Plan, Stage, build_plan, check_scenario
@@ -54,6 +54,9 @@ class StudioOptions:
     blur_step_px: float = 2.5  # a hand moving more than this during the exposure adds a sub-sample
     max_subsamples: int = 6
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
+    shadow_strength: float = 0.8  # share of the direct light the people's shadows take away
+    shadow_step: int = 6  # pixels between the shadow rays (then interpolated and blurred)
+    shadow_blur: float = 3.5  # penumbra, pixels
     depth_scale: float = 0.001
 
     def __post_init__(self) -> None:
@@ -67,7 +70,7 @@ class _View:
 
     def __init__(self, cam: VirtualCamera, R_wc: np.ndarray, t_wc: np.ndarray, room: Room) -> None:
         self.cam, self.R_wc, self.t_wc = cam, R_wc, t_wc
-        self.bg_color, self.bg_z, self.bg_dropout = render_room(room, cam, R_wc, t_wc)
+        self.bg_color, self.bg_z, self.bg_dropout, self.bg_direct = render_room(room, cam, R_wc, t_wc)
         fp = np.zeros((cam.ch, cam.cw), bool)
         if cam.map_x is None:
             fp[:] = True
@@ -79,6 +82,63 @@ class _View:
         self.sensor: ColorSensor | None = None
         self.cache_key = None
         self.cache_full = self.cache_sig = None
+
+    def prepare_shadows(self, step: int) -> None:
+        """A coarse grid of the room's points, for casting the people's shadows."""
+        cam = self.cam
+        gu = np.arange(step // 2, cam.cw, step)
+        gv = np.arange(step // 2, cam.ch, step)
+        z = self.bg_z[np.ix_(gv, gu)]
+        X = cam.xn[gu][None, :] * z
+        Y = cam.yn[gv][:, None] * z
+        self.grid_shape = (len(gv), len(gu))
+        self.grid_step = step
+        self.grid_P = np.stack([X, Y, z], axis=-1).reshape(-1, 3).astype(np.float32)
+        self.grid_direct = self.bg_direct[np.ix_(gv, gu)].ravel()
+
+    def shadow(self, prims, strength: float, blur: float):
+        """The people's soft shadow on the room: (canvas box, darkening factor in [0, 1]) or None."""
+        if not prims or self.light is None:
+            return None
+        L = self.light.light_pos.astype(np.float32)
+        spheres = [p.bounding_sphere() for p in prims]
+        cen = np.mean([c for c, _ in spheres], axis=0).astype(np.float32)
+        rad = max(float(np.linalg.norm(c - cen)) + r for c, r in spheres)
+        D = self.grid_P - L
+        dd = np.maximum(np.einsum("ij,ij->i", D, D), 1e-9)
+        sp = (D @ (cen - L)) / dd
+        close = L + D * sp[:, None]
+        dist2 = np.einsum("ij,ij->i", close - cen, close - cen)
+        cand = np.nonzero((sp > 0) & (sp < 1) & (dist2 < rad * rad) & (self.grid_direct > 0.02))[0]
+        if cand.size == 0:
+            return None
+        Dc = D[cand]
+        hit = np.zeros(cand.size, bool)
+        for p in prims:
+            c, r = p.bounding_sphere()
+            if p.kind == ELLIPSOID:
+                hit |= segments_hit_ellipsoid(L, Dc, p.c, p.R, p.radii)
+            else:
+                hit |= segments_hit_capsule(L, Dc, p.a, p.b, p.r)
+        if not hit.any():
+            return None
+        gh, gw = self.grid_shape
+        coarse = np.zeros(gh * gw, np.float32)
+        coarse[cand[hit]] = 1.0
+        coarse = coarse.reshape(gh, gw)
+        rows = np.nonzero(coarse.any(axis=1))[0]
+        cols = np.nonzero(coarse.any(axis=0))[0]
+        st = self.grid_step
+        pad = 2 + int(math.ceil(3 * blur / st))
+        r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, gh)
+        c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, gw)
+        sub = coarse[r0:r1, c0:c1]
+        u0, v0 = c0 * st, r0 * st
+        u1, v1 = min(c1 * st, self.cam.cw), min(r1 * st, self.cam.ch)
+        fine = cv2.resize(sub, (c1 * st - u0, r1 * st - v0), interpolation=cv2.INTER_LINEAR)
+        fine = cv2.GaussianBlur(fine, (0, 0), blur)[: v1 - v0, : u1 - u0]
+        fine *= np.float32(strength) * self.bg_direct[v0:v1, u0:u1]
+        return (u0, v0, u1, v1), 1.0 - fine
 
     def prepare_color(self) -> None:
         """Blur and vignette the static room once (after the sensor exists)."""
@@ -200,6 +260,7 @@ class SyntheticSource(Source):
             rng_s = np.random.default_rng([self.seed, sidx, 7003 + k])
             v.sensor = ColorSensor(self.width, self.height, wb * (1 + 0.02 * k) * exposure, rng_s)
             v.prepare_color()
+            v.prepare_shadows(options.shadow_step)
         self.depth_sensor = None
         if kind == "rgbd":
             v = self.views[0]
@@ -406,6 +467,12 @@ class SyntheticSource(Source):
         img = view.cache_full.copy()
         sig = view.cache_sig
         rois = [ly.roi for ly in layers if ly.roi is not None]
+        shadow = None
+        if rois and self.o.shadow_strength > 0:
+            shadow = view.shadow(layers[len(layers) // 2].prims, self.o.shadow_strength,
+                                 self.o.shadow_blur)
+            if shadow is not None:
+                rois.append(shadow[0])
         if rois:
             u0 = min(r[0] for r in rois)
             v0 = min(r[1] for r in rois)
@@ -435,6 +502,13 @@ class SyntheticSource(Source):
                 cu0, cv0, cu1, cv1 = C
                 bgc = view.bg_color[cv0:cv1, cu0:cu1]
                 bgz = view.bg_z[cv0:cv1, cu0:cu1]
+                if shadow is not None:
+                    (su0, sv0, su1, sv1), fac = shadow
+                    a0, b0, a1, b1 = max(su0, cu0), max(sv0, cv0), min(su1, cu1), min(sv1, cv1)
+                    if a0 < a1 and b0 < b1:
+                        bgc = bgc.copy()
+                        bgc[b0 - cv0:b1 - cv0, a0 - cu0:a1 - cu0] *= fac[b0 - sv0:b1 - sv0,
+                                                                         a0 - su0:a1 - su0, None]
                 acc = None
                 for ly in layers:
                     patch = bgc.copy()

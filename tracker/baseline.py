@@ -9,7 +9,9 @@ Hands, elbows, shoulders and torso are never reported. It exists to give the eva
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -139,13 +141,21 @@ def run_on_source(source, frames: int | None = None,
 
 
 def evaluate_scenario(scenario: str, kind: str = "rgbd", frames: int = 300, seed: int = 0,
-                      options: BaselineOptions | None = None, present: bool = False) -> EvalReport:
-    """Render a synthetic scenario, run the baseline on it and score it."""
+                      options: BaselineOptions | None = None, present: bool = False,
+                      save: str | os.PathLike | None = None) -> EvalReport:
+    """Render a synthetic scenario, run the baseline on it and score it.
+
+    ``save``: a .jsonl path for the baseline's output (the output contract).
+    """
     from .synth import SyntheticSource
 
     src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
     try:
         results = run_on_source(src, frames, options)
+        if save is not None:
+            with open(save, "w", encoding="utf-8") as fh:
+                for r in results:
+                    fh.write(json.dumps(r.frame_json(), separators=(",", ":")) + "\n")
         gt = [src.ground_truth(i) for i in range(len(results))]
         labels = src.gestures()
         info = getattr(src, "info", None)
@@ -160,10 +170,11 @@ def evaluate_scenario(scenario: str, kind: str = "rgbd", frames: int = 300, seed
 
 
 def baseline_table(scenarios: Sequence[str] | None = None, kind: str = "rgbd", frames: int = 300,
-                   seed: int = 0, progress=None) -> str:
+                   seed: int = 0, progress=None, save_dir: str | os.PathLike | None = None) -> str:
     """The baseline's eval table over ``scenarios`` (default: every synthetic scenario).
 
-    ``progress(name, report, seconds)`` is called after each scenario.
+    ``progress(name, report, seconds)`` is called after each scenario; with ``save_dir`` the
+    predictions go to ``save_dir/KIND_SCENARIO.jsonl``.
     """
     if scenarios is None:
         from .synth import SCENARIOS
@@ -172,7 +183,8 @@ def baseline_table(scenarios: Sequence[str] | None = None, kind: str = "rgbd", f
     reports = {}
     for name in scenarios:
         t0 = time.perf_counter()
-        reports[name] = evaluate_scenario(name, kind=kind, frames=frames, seed=seed)
+        save = None if save_dir is None else os.path.join(save_dir, f"{kind}_{name}.jsonl")
+        reports[name] = evaluate_scenario(name, kind=kind, frames=frames, seed=seed, save=save)
         if progress is not None:
             progress(name, reports[name], time.perf_counter() - t0)
     return summary_table(reports)
@@ -185,15 +197,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--kind", choices=("rgbd", "stereo", "mono"), default="rgbd")
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--save", metavar="DIR", help="also write each scenario's predictions there")
     p.add_argument("scenarios", nargs="*", help="default: all")
     a = p.parse_args(argv)
     print(f"baseline (Haar face only, hands absent), kind {a.kind}, {a.frames} frames, "
           f"seed {a.seed}")
     def progress(name: str, rep: EvalReport, sec: float) -> None:
         print(f"  {name}: done in {sec:.0f} s", file=sys.stderr, flush=True)
+        print(summary_table({name: rep}), file=sys.stderr, flush=True)
 
     print(baseline_table(a.scenarios or None, kind=a.kind, frames=a.frames, seed=a.seed,
-                         progress=progress))
+                         progress=progress, save_dir=a.save))
     return 0
 
 

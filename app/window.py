@@ -20,7 +20,7 @@ from .plots import PlotsPanel
 from .scene import SceneView, make_scene_view, open_in_open3d_viewer
 from .settings_panel import SettingsPanel, options_from_dict, options_to_dict
 from .settings_store import SettingsStore
-from .worker import SourceOpened, Update, Worker
+from .worker import SourceOpened, Update, Worker, log_path
 
 log = logging.getLogger("bodydesk.gui")
 
@@ -357,7 +357,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._start_worker(spec)
 
     def retry(self) -> None:
-        spec = self.worker.spec if self.worker is not None else None
+        spec = self.worker.spec if self.worker is not None else (
+            self._opened.info.spec if self._opened is not None else None)
         self.banner.hide()
         self._start_worker(spec)
 
@@ -528,7 +529,16 @@ class MainWindow(QtWidgets.QMainWindow):
             QtWidgets.QMessageBox.information(self, "Calibration",
                                               f"The calibration wizard is not available ({exc}).")
             return
-        spec = self.worker.spec if self.worker is not None else None
+        spec = None
+        info = self._opened.info if self._opened is not None else None
+        if info is not None and info.kind == "stereo":
+            spec = info.spec
+            if info.live and self.worker is not None:
+                # a camera serves one program at a time: hand the rig to the wizard
+                self._retire(self.worker)
+                self.worker = None
+                self.banner.show_fault(f"{info.spec} is in use by the calibration wizard; "
+                                       "press Retry when you have closed it", str(log_path()))
         try:
             self._wizard = open_wizard(parent=self, source_spec=spec)
         except Exception as exc:  # noqa: BLE001 - an optional part must not stop the window

@@ -213,3 +213,15 @@ def test_the_gestures_dock_sees_the_engine_threads_recogniser(make_window, qtbot
     qtbot.waitUntil(lambda: channel.latest() is not None, timeout=5000)
     n = channel.latest().frame_index
     qtbot.waitUntil(lambda: channel.latest().frame_index > n, timeout=5000)
+
+
+def test_the_calibration_wizard_opens_from_the_tools_menu(make_window, qtbot):
+    w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin())
+    wait_frames(qtbot, w, 2)
+    w.act_calibrate.trigger()
+    wiz = w._wizard
+    qtbot.waitUntil(wiz.isVisible, timeout=3000)
+    assert wiz.isWindow()
+    n = w.display_frames
+    qtbot.waitUntil(lambda: w.display_frames > n + 2, timeout=5000)  # tracking goes on
+    wiz.close()

@@ -464,5 +464,7 @@ class StereoDepth:
         r = self.rect
         d_raw = cv2.remap(disparity_s, r.raw_to_rect[0], r.raw_to_rect[1], cv2.INTER_NEAREST,
                           borderMode=cv2.BORDER_CONSTANT, borderValue=float("nan"))
-        d_raw *= np.float32(1.0 / r.scale)
-        return disparity_to_depth(d_raw, r.Q)
+        # Q for processing-scale disparities: d_full = d_s / scale, folded into Q's disparity term
+        Qs = np.array(r.Q, dtype=np.float64)
+        Qs[3, 2] /= r.scale
+        return disparity_to_depth(d_raw, Qs)

@@ -40,6 +40,10 @@ def run(args) -> int:
     from ..gestures.server import DEFAULT_PORT, EventServer, load_or_create_token, token_path
     from ..resources import resources_dir
 
+    if args.port is not None and not 0 <= args.port <= 65535:
+        from ..errors import InputError
+
+        raise InputError(f"--port {args.port}: a TCP port is 0-65535 (0 picks a free one)")
     token = load_or_create_token()
     profiles = ProfileManager(args.profile or [str(resources_dir() / "profiles")],
                               on_error=lambda m: print(f"bodydesk: {m}", file=sys.stderr))

@@ -55,6 +55,10 @@ def run(args) -> int:
     from ..sources import open_source
 
     out_path = Path(args.output)
+    if out_path.is_dir():
+        raise InputError(f"{out_path}: is a folder; give a file name such as out.jsonl")
+    if args.frames is not None and args.frames <= 0:
+        raise InputError(f"--frames must be positive, got {args.frames}")
     if out_path.parent and not out_path.parent.exists():
         raise InputError(f"{out_path}: the folder {out_path.parent} does not exist")
     src = open_source(_spec(args.input, args.kind), realtime=args.realtime)

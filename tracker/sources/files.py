@@ -74,6 +74,7 @@ class RecordingSource(Source):
         self._pos = 0
         self._pass = 0
         self._yield_in_pass = 0
+        self._skipped = 0  # frames that could not be read (all of them: an InputError)
         self._pacer = Pacer()
         self._gt: list[GroundTruthFrame] | None | bool = False  # False: not loaded yet
         n = len(r)
@@ -114,6 +115,9 @@ class RecordingSource(Source):
         n = len(self.reader)
         while True:
             if self._pos >= n:
+                if n and self._yield_in_pass == 0 and self._skipped >= n:
+                    raise InputError(f"{self.reader.path}: no frame of the recording can be read "
+                                     f"({self.problems[-1] if self.problems else 'empty'})")
                 if not self.loop or n == 0:
                     return None
                 if self._yield_in_pass == 0:
@@ -127,6 +131,7 @@ class RecordingSource(Source):
             try:
                 f = self.reader.frame(i)
             except InputError as exc:
+                self._skipped += 1
                 msg = f"skipped frame {i}: {exc.message}"
                 self.reader.problems.append(msg)
                 log.warning("%s", msg)

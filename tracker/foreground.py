@@ -221,10 +221,14 @@ def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
     The chroma of pixels darker than ``dark_intensity`` is scaled by ``I / dark_intensity``.
     """
     hsi = bgr_to_hsi(bgr)
-    h, s, i = cv2.split(hsi)
+    h, s, i = hsi[..., 0], hsi[..., 1], hsi[..., 2]
     w = s * np.minimum(i * np.float32(1.0 / dark_intensity), np.float32(1.0))
-    a, b = cv2.polarToCart(w, h * np.float32(2.0 * np.pi))
-    return cv2.merge((a, b, i))
+    ang = h * np.float32(2.0 * np.pi)
+    out = np.empty(hsi.shape, np.float32)
+    np.multiply(w, np.cos(ang), out=out[..., 0])
+    np.multiply(w, np.sin(ang), out=out[..., 1])
+    out[..., 2] = i
+    return out
 
 
 def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,

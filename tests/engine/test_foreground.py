@@ -313,3 +313,15 @@ def test_relearn_forgets_the_background():
     assert not fg.ready
     r = run(fg, scene, range(12, 23), present_from=100)[22][1]
     assert r.ready and r.mask.mean() < 0.01
+
+
+def test_missing_depth_frames_fall_back_to_colour():
+    scene = Scene(np.random.default_rng(9))
+    fg = Foreground(ForegroundOptions(), W, H)
+    run(fg, scene, range(0, 40), present_from=30)
+    for i in range(40, 50):  # depth drops out for a while, then comes back
+        m = scene.person(i)
+        img, z = scene.frame(i, m)
+        r = fg.process(img, None if i < 45 else z)
+        assert iou(r.mask, m) >= 0.85, i
+        assert (r.depth_mask is None) == (i < 45)

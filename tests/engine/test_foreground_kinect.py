@@ -154,3 +154,19 @@ def test_rgbd_with_depth_registered_by_the_fitted_transform(kinect):
     ious = [iou(r.mask, t, BORDER) for r, t in scores]
     print(f"kinect rgbd (registered) mask IoU mean {np.mean(ious):.3f} min {np.min(ious):.3f}")
     assert np.mean(ious) >= 0.93 and np.min(ious) >= 0.88
+
+
+def test_depth_model_with_a_coarse_box_hint_every_frame(kinect):
+    # the realistic start: the person is there from frame 0 and the tracker can only say
+    # "somewhere in this box" (the mask's bounding box grown by 25 px, down to the bottom)
+    fg = Foreground(ForegroundOptions(use_color=False), W, H)
+    ious = []
+    for i, (c, z, m) in enumerate(kinect):
+        ys, xs = np.nonzero(m)
+        box = np.zeros((H, W), bool)
+        box[max(ys.min() - 25, 0):, max(xs.min() - 25, 0):xs.max() + 26] = True
+        r = fg.process(c, z, box)
+        if i >= 10:
+            ious.append(iou(r.mask, m))
+    print(f"kinect depth model, box hint: IoU mean {np.mean(ious):.3f} min {np.min(ious):.3f}")
+    assert np.mean(ious) >= 0.93 and np.min(ious) >= 0.88

@@ -46,6 +46,7 @@ def test_ui_actions_return_within_50_ms_while_tracking(make_window, qtbot, tmp_p
         "pause": w.pause, "play": w.play, "reset": w.reset_tracker,
         "relearn": w.relearn_background, "mirror": lambda: w.mirror_box.toggle(),
         "record": lambda: w.start_recording(tmp_path / "r"), "stop record": w.stop_recording,
+        "export 3D": lambda: w.export_3d(tmp_path / "export"),
         "switch source": lambda: w.switch_source("fake:b"), "retry": w.retry,
     }
     slow = {}

@@ -61,3 +61,22 @@ def test_the_real_tracker_on_a_real_video(make_window, qtbot, shared_data):
     assert w.depth_pane.message.toPlainText() == "no depth for this source"  # a mono video
     assert "state tracking" in w.event_log.toPlainText()
     assert w.state_label.text().startswith("state: ")
+
+
+def test_the_studio_scene_with_the_real_tracker_updates_every_pane(make_window, qtbot):
+    """``synthetic:calm`` through the default source factory (the studio, looped, paced)."""
+    w = make_window("synthetic:calm")
+    qtbot.waitUntil(lambda: w._opened is not None, timeout=10000)
+    assert w._opened.info.kind == "rgbd"
+    qtbot.waitUntil(lambda: w.display_frames >= 6, timeout=20000)
+    for pane in (w.color_pane, w.depth_pane, w.fg_pane):
+        assert pane.updates >= 6
+    upd = w._drawn
+    assert upd.result is not None and upd.result.depth_m is not None
+    assert w.depth_pane.message.toPlainText() == ""  # real depth shown, not the placeholder
+    assert upd.result.depth_m.shape == upd.frame.color.shape[:2] == (480, 640)
+    # the depth pane shows the scene's depth: nearer pixels take the colour map's near end
+    img = w.depth_pane.image.image
+    assert img.shape == (240, 320, 3) and img.reshape(-1, 3).std(axis=0).max() > 20
+    qtbot.waitUntil(lambda: w.plots.updates >= 2, timeout=5000)
+    assert "state" in w.state_label.text()

@@ -42,7 +42,7 @@ def test_each_stroke_fires_once_with_its_hand(name, dist, hand):
     assert names(events) == [(name, hand)]
     assert [(e.name, e.hand) for e in events][0] == ("engage", hand)  # engaging is reported
     e = actions(events)[0]
-    label = s.labels[0]
+    label = s.labels[-1]
     assert label.start <= e.frame_index <= label.end + 5  # within 150 ms of the end
     assert e.params["distance"] >= (0.3 if name.startswith("swipe") else 0.2)
     assert 0.5 <= e.confidence <= 1.0 and e.params["speed"] > 0
@@ -108,10 +108,12 @@ def test_a_brief_raise_is_not_raise_hand():
     assert "raise_hand" not in [e.name for e in events]
 
 
+@pytest.mark.parametrize("noise", [0.005, 0.03])
 @pytest.mark.parametrize("hand", ["left", "right"])
-def test_wave_fires_once(hand):
+def test_wave_fires_once(hand, noise):
+    """Also: raising the hand into the wave is not a swipe_up, lowering it not a swipe_down."""
     s = Script().engage(hand).wave(hand, amplitude=0.12, swings=6)
-    events, _ = run(s)
+    events, _ = run(s, noise=noise)
     assert names(events) == [("wave", hand)]
 
 
@@ -128,7 +130,7 @@ def test_two_hand_gestures(name):
     assert names(events) == [(name, "both")]
     e = actions(events)[0]
     late = 5 if name == "clap" else 20  # spread/pinch wait 0.35 s for a faster opposite
-    assert s.labels[0].start <= e.frame_index <= s.labels[0].end + late
+    assert s.labels[-1].start <= e.frame_index <= s.labels[-1].end + late
 
 
 @pytest.mark.parametrize("name", ["spread", "pinch", "clap"])

@@ -40,6 +40,8 @@ def add_bench_arguments(p) -> None:
                    help="feed the ground-truth joints instead of the tracker")
     p.add_argument("--script", action="store_true",
                    help="use the recognisers' own scripted 3D tracks (no rendering, no tracker)")
+    p.add_argument("--noise", type=float, default=0.006, metavar="M",
+                   help="with --script: joint noise in metres (default 0.006)")
     p.add_argument("--scenarios", default=",".join(QUIET_SCENARIOS),
                    help="quiet scenarios for the false-event rate (comma-separated)")
     p.add_argument("--seed", type=int, default=SEED)
@@ -93,7 +95,7 @@ def _studio(scenario: str, kind: str, frames: int | None, seed: int, truth: bool
     return Run(samples, gt, labels, fps)
 
 
-def _scripted(scenario: str, seed: int) -> Run:
+def _scripted(scenario: str, seed: int, noise: float = 0.006) -> Run:
     from .synthetic import Script
 
     rng = np.random.default_rng(seed)
@@ -116,7 +118,7 @@ def _scripted(scenario: str, seed: int) -> Run:
             target = s.body.rest(hand) + rng.normal(0, [0.12, 0.1, 0.12])
             target[1] = max(target[1], -0.05)
             s.move(float(rng.uniform(0.4, 1.2)), **{hand: target}).hold(float(rng.uniform(0.2, 1)))
-    samples = s.samples(0.006, rng)
+    samples = s.samples(noise, rng)
     truth = s.samples(0.0, np.random.default_rng(0))
     return Run(samples, truth, list(s.labels), s.fps)
 
@@ -189,10 +191,10 @@ def run_bench(args) -> int:
     from ..evaluation import PredGesture, score_gestures
 
     t0 = time.perf_counter()
-    get = (lambda sc: _scripted(sc, args.seed)) if args.script else (
+    get = (lambda sc: _scripted(sc, args.seed, args.noise)) if args.script else (
         lambda sc: _studio(sc, args.kind, None if sc == "gestures" else args.frames, args.seed,
                            args.truth))
-    source = "scripted tracks" if args.script else (
+    source = f"scripted tracks, {args.noise * 1000:g} mm noise" if args.script else (
         f"studio {args.kind}, " + ("ground truth" if args.truth else "through the tracker"))
     out: dict = {"source": source}
     g = get("gestures")
@@ -247,8 +249,8 @@ def run_bench(args) -> int:
         print(f"  {sc:6s}: {q['events']} events in {q['seconds']} s = {q['per_5min']:.2f} per 5 min"
               + (f"  ({', '.join(q['names'])})" if q["names"] else ""))
     fp = out["false_per_5min"]
-    print(f"  false events: {f(fp, '{:.2f}')} per 5 min overall "
-          f"[{mark(fp is not None and fp <= 1.0)}]")
+    if fp is not None:
+        print(f"  false events: {fp:.2f} per 5 min overall [{mark(fp <= 1.0)}]")
     p = out["pointer"]
     print(f"  pointer: jitter {f(p['jitter'], '{:.4f}')} of the screen "
           f"({f(p['jitter_px_1080p'], '{:.1f}')} px at 1080p, {p['still_frames']} still frames), "

@@ -124,6 +124,7 @@ class _Hand:
     pending: tuple[str, float, float, float, int] | None = None  # name, dist, dur, t, frame
     last_stroke: str | None = None
     last_settle_t: float = -np.inf
+    last_reversal_t: float = -np.inf  # the last wave reversal (lowering after a wave)
     raise_since: float | None = None
     raise_fired: bool = False
     wave: _Wave = field(default_factory=_Wave)
@@ -394,7 +395,9 @@ class GestureRecognizer:
             if h.pending is not None and (done or s.t - h.pending[3] >= o.pending_max_s):
                 name, dist, dur, _, _ = h.pending
                 h.pending = None
-                if not self._above_head(p, head, 0.5) and not pointer_hand:
+                # settled above the head: a raise; moving sideways up there: the start of a wave
+                if not self._above_head(p, head, 0.5) and not pointer_hand and (
+                        h.wave.direction == 0):
                     out.append(self._event(s, name, h.name, dist * o.gain(name) /
                                            o.swipe_distance, distance=dist, duration=dur,
                                            speed=dist / max(dur, 1e-3)))
@@ -416,6 +419,7 @@ class GestureRecognizer:
             or (h.last_stroke == _OPPOSITE[name]
                 and times[k] - h.last_settle_t < o.return_window_s)
             or (name == "swipe_down" and self._above_head(pos[k], head, 0.5))
+            or (name == "swipe_down" and times[k] - h.last_reversal_t < o.return_window_s)
             or (name in _LATERAL and waving)
             or (name in _LATERAL and self._other_moves_opposite(other, times[k], pu[-1] - pu[k]))
         )
@@ -466,6 +470,7 @@ class GestureRecognizer:
             w.extremum = x
         elif abs(w.extremum - x) >= amp:
             w.reversals.append(s.t)
+            h.last_reversal_t = s.t
             w.direction, w.extremum = -w.direction, x
         if len(w.reversals) >= o.wave_reversals and not w.fired:
             w.fired = True

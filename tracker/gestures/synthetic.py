@@ -100,8 +100,11 @@ class Script:
 
     # -------------------------------------------------------------- gesture vocabulary
     def engage(self, hand: str = "right") -> "Script":
+        t0 = self.t
         self.move(0.7, **{hand: self.body.front(hand)})
-        return self.hold(0.9)
+        self.hold(0.9)
+        self.label("engage", hand, t0, self.t)
+        return self
 
     def stroke(self, name: str, hand: str, distance: float, duration: float = 0.4,
                back: float = 0.5, rest: float = 1.2) -> "Script":

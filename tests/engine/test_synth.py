@@ -24,28 +24,22 @@ def calm() -> SyntheticSource:
 
 
 def _frontal_frames(src: SyntheticSource, frames, max_yaw=0.2):
-    """Frames where the head faces the camera and no hand is near the face."""
+    """Frames where the head faces the camera and no hand is near the face (from the pose)."""
     ch = src.plan.main
+    cam = src.views[0].cam
     out = []
     for i in frames:
-        gt = src.ground_truth(i)
-        if not gt.person:
+        main, _ = src._skeletons(float(i))
+        if main is None:
             continue
-        h = gt.joints["head"]
         if abs(ch["head_yaw"][i] + ch["yaw"][i]) > max_yaw or abs(ch["head_pitch"][i]) > 0.25:
             continue
-        if not h.visible:
+        head = main.joints["head"]
+        uv = cam.project(np.array([main.joints[k] for k in ("head", "left_hand", "right_hand")]))
+        r_head = 0.16 * cam.fx / head[2]  # about the head's height in pixels, and a margin
+        if not (r_head < uv[0, 0] < src.width - r_head and r_head < uv[0, 1] < src.height - r_head):
             continue
-        hx, hy, hw, hh = h.box
-        near = False
-        for hand in ("left_hand", "right_hand"):
-            j = gt.joints[hand]
-            if j.box is None:
-                continue
-            x, y, w, hgt = j.box
-            if x < hx + hw + 5 and x + w > hx - 5 and y < hy + hh + 5 and y + hgt > hy - 5:
-                near = True
-        if not near:
+        if all(np.linalg.norm(uv[k] - uv[0]) > 2.2 * r_head for k in (1, 2)):
             out.append(i)
     return out
 

@@ -54,6 +54,7 @@ class StudioOptions:
     blur_step_px: float = 2.5  # a hand moving more than this during the exposure adds a sub-sample
     max_subsamples: int = 6
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
+    head_row_offset: float = 0.23  # the camera aims the head this share of the height above centre
     shadow_strength: float = 0.8  # share of the direct light the people's shadows take away
     shadow_step: int = 6  # pixels between the shadow rays (then interpolated and blurred)
     shadow_blur: float = 3.5  # penumbra, pixels
@@ -228,9 +229,8 @@ class SyntheticSource(Source):
         self._noise_key = [self.seed, sidx, KINDS.index(kind), int(self.present)]
         # ---- world: camera pose, the person, the room
         cam_h = float(world.uniform(1.35, 1.55))
-        pitch = math.radians(world.uniform(2.0, 7.0))
+        pitch_jitter = math.radians(world.uniform(-2.0, 2.0))
         roll = math.radians(world.uniform(-1.5, 1.5))
-        self.R_cam = rot_z(roll) @ rot_x(pitch)  # world -> left/colour camera
         self.camera_height = cam_h
         self.dims = BodyDims.sample(world)
         skin_scn = scenario == "skin"
@@ -241,6 +241,13 @@ class SyntheticSource(Source):
         near, far = (1.2, 2.0) if scenario not in ("sign", "gestures") else (1.3, 1.9)
         person_z = float(world.uniform(near, far))
         person_z = min(person_z, self.room.back_z - 0.9)
+        # aim the camera so that the head sits about a quarter down the image (a desk camera
+        # framing the upper body), plus some per-seed jitter
+        head_h = self.dims.hip_height + self.dims.spine + 0.19 * self.dims.scale
+        elevation = math.atan2(head_h - cam_h, person_z)
+        above_axis = math.atan(options.head_row_offset * self.height / (0.84 * self.width))
+        pitch = float(np.clip(above_axis - elevation + pitch_jitter, math.radians(-8), math.radians(12)))
+        self.R_cam = rot_z(roll) @ rot_x(pitch)  # world -> left/colour camera
         # ---- cameras
         intrinsics, cams = self._cameras(camrng)
         self.views = [_View(c, R_wc, t_wc, self.room) for c, R_wc, t_wc in cams]

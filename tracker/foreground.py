@@ -750,8 +750,9 @@ def bench(frames: int = 300, width: int = 640, height: int = 480, depth: bool = 
     """Median per-frame milliseconds of :meth:`Foreground.process` on a synthetic moving blob.
 
     The frames (a textured wall with sensor noise, a blob nearer than it) are made before timing
-    and cycled. Returns the per-part medians of ``timings_ms`` plus ``wall`` (perf_counter) and
-    ``cpu`` (this thread's CPU time, which a busy machine inflates less) around each call.
+    and cycled. Returns the per-part medians of ``timings_ms``, the median wall time of the
+    whole call (``call``) and its 10th percentile (``call_p10``: on a machine busy with other
+    work, closer to the stage's own cost).
     """
     rng = np.random.default_rng(seed)
     o = options or ForegroundOptions()
@@ -777,16 +778,17 @@ def bench(frames: int = 300, width: int = 640, height: int = 480, depth: bool = 
     for i in range(o.learn_frames):
         img, z = empty[i % len(empty)]
         fg.process(img, z if depth else None)
-    per: dict[str, list[float]] = {"wall": [], "cpu": []}
+    per: dict[str, list[float]] = {"call": []}
     for i in range(frames):
         img, z = bank[i % len(bank)]
-        w0, c0 = time.perf_counter(), time.thread_time()
+        w0 = time.perf_counter()
         r = fg.process(img, z if depth else None)
-        per["cpu"].append((time.thread_time() - c0) * 1e3)
-        per["wall"].append((time.perf_counter() - w0) * 1e3)
+        per["call"].append((time.perf_counter() - w0) * 1e3)
         for k, v in r.timings_ms.items():
             per.setdefault(k, []).append(v)
-    return {k: float(np.median(v)) for k, v in per.items()}
+    out = {k: float(np.median(v)) for k, v in per.items()}
+    out["call_p10"] = float(np.percentile(per["call"], 10))
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

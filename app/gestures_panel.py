@@ -110,6 +110,7 @@ class GesturesPanel(QtWidgets.QWidget):
         self._timer.setInterval(poll_ms)
         self._timer.timeout.connect(self._poll)
         self._timer.start()
+        self._send_options()  # the active profile's options, for the engine's recogniser
 
     # ------------------------------------------------------------------ set-up
     @staticmethod

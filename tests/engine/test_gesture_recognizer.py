@@ -334,5 +334,8 @@ def test_reset_and_the_live_channel():
         assert [e.name for e in evs] == ["engage"] and seq == 1
         rec.reset()
         assert not rec.engaged and rec.engagement.locked
+        # a recogniser created later (the GUI restarted the source) starts with those choices
+        later = GestureRecognizer()
+        assert later.engagement.locked and later.options.swipe_distance == 0.5
     finally:
         live.disable()

@@ -32,6 +32,7 @@ class LiveChannel:
         self._events: deque[GestureEvent] = deque(maxlen=max_events)
         self._seq = 0
         self.commands: queue.Queue = queue.Queue()
+        self._desired: dict[str, Any] = {}  # the latest options/lock/pointer the GUI asked for
 
     # engine side
     def publish(self, state: LiveState, events: tuple[GestureEvent, ...]) -> None:
@@ -62,7 +63,15 @@ class LiveChannel:
             return self._seq, evs
 
     def send(self, command: str, value: Any = None) -> None:
+        with self._lock:
+            if command in ("options", "lock", "pointer") and value is not None:
+                self._desired[command] = value
         self.commands.put((command, value))
+
+    def desired(self) -> list[tuple[str, Any]]:
+        """What a recogniser created now should start with (the GUI's latest choices)."""
+        with self._lock:
+            return list(self._desired.items())
 
 
 _channel: LiveChannel | None = None

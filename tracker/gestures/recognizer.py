@@ -183,6 +183,9 @@ class GestureRecognizer:
         self.options = options or GestureOptions()
         self._live = live.channel()  # the GUI's panel, when it is on
         self._init_state()
+        if self._live is not None:
+            for cmd, value in self._live.desired():
+                self._apply(cmd, value)
 
     def _init_state(self) -> None:
         self._hands = {h: _Hand(h, OneEuroFilter(self.options.smoothing)) for h in HANDS}
@@ -266,17 +269,20 @@ class GestureRecognizer:
 
     def _apply_commands(self) -> None:
         for cmd, value in self._live.drain():  # type: ignore[union-attr]
-            if cmd == "options":
-                self.set_options(value)
-            elif cmd == "lock":
-                if value is None:
-                    self.toggle_lock()
-                else:
-                    self.set_locked(bool(value))
-            elif cmd == "pointer":
-                self.set_pointer_mode(bool(value))
-            elif cmd == "reset":
-                self.reset()
+            self._apply(cmd, value)
+
+    def _apply(self, cmd: str, value) -> None:
+        if cmd == "options":
+            self.set_options(value)
+        elif cmd == "lock":
+            if value is None:
+                self.toggle_lock()
+            else:
+                self.set_locked(bool(value))
+        elif cmd == "pointer":
+            self.set_pointer_mode(bool(value))
+        elif cmd == "reset":
+            self.reset()
 
     def process_sample(self, s: BodySample) -> tuple[GestureEvent, ...]:
         if self._live is None:

@@ -20,12 +20,17 @@ from .errors import DeviceError
 class FaceOptions:
     frontal: str = "haarcascade_frontalface_default.xml"
     profile: str | None = "haarcascade_profileface.xml"
-    detect_width: int = 320  # the image is scaled to this width for detection
-    scale_factor: float = 1.1
-    min_neighbors: int = 4
+    detect_width: int = 640  # the image is scaled to this width for detection (Haar needs >= 24 px faces)
+    scale_factor: float = 1.05
+    min_neighbors: int = 3
     min_face_frac: float = 0.045  # smallest face side, as a fraction of the image width
     max_face_frac: float = 0.5
     min_foreground: float = 0.5  # share of the face box that must be foreground
+    # a face's core must have a human skin hue: every skin tone lies in the red-orange-yellow
+    # sector (hue as a fraction of the circle, circular), with some but not full saturation
+    skin_hue: tuple[float, float] = (-0.10, 0.17)
+    skin_saturation: tuple[float, float] = (0.05, 0.75)
+    overlap: float = 0.1  # a detection overlapping a larger one by this much is dropped
 
     def __post_init__(self) -> None:
         if self.detect_width < 64:
@@ -116,6 +121,36 @@ class FaceDetector:
                 patch = foreground[fy0:fy1, fx0:fx1]
                 if patch.size == 0 or patch.mean() < o.min_foreground:
                     continue
+            if not self._skin_coloured(bgr, box):
+                continue
             out.append(FaceDetection(box=tuple(float(v) for v in box), profile=prof))
         out.sort(key=lambda d: -d.box[2] * d.box[3])
-        return out
+        kept: list[FaceDetection] = []
+        for d in out:  # non-maximum suppression: the larger box wins
+            if all(_overlap(d.box, k.box) <= o.overlap for k in kept):
+                kept.append(d)
+        return kept
+
+    def _skin_coloured(self, bgr: np.ndarray, box) -> bool:
+        from .color import bgr_to_hsi
+
+        o = self.options
+        x, y, w, h = box
+        H, W = bgr.shape[:2]
+        core = bgr[int(max(0, y + h * 0.3)):int(min(H, y + h * 0.7)),
+                   int(max(0, x + w * 0.3)):int(min(W, x + w * 0.7))]
+        if core.size == 0:
+            return False
+        hsi = bgr_to_hsi(core).reshape(-1, 3)
+        hue = float(np.median(((hsi[:, 0] + 0.5) % 1.0) - 0.5))
+        sat = float(np.median(hsi[:, 1]))
+        return (o.skin_hue[0] <= hue <= o.skin_hue[1]
+                and o.skin_saturation[0] <= sat <= o.skin_saturation[1])
+
+
+def _overlap(a, b) -> float:
+    """Intersection over the smaller box's area."""
+    ix = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
+    small = min(a[2] * a[3], b[2] * b[3])
+    return ix * iy / small if small > 0 else 0.0

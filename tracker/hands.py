@@ -44,6 +44,9 @@ class HandFinderOptions:
     face_margin: float = 1.3  # the face box, scaled by this, is removed from the skin mask
     tip_fraction: float = 1.0  # of the expected hand area: the blob's far end kept as the hand
     max_points: int = 3000  # skin pixels subsampled for K-means
+    # a skin pixel's colour bin must be at least this many times more frequent in the face
+    # than in the whole foreground (a ratio histogram: shirt colours near skin drop out)
+    face_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         if self.face_margin < 1 or self.tip_fraction <= 0 or self.max_points < 10:
@@ -58,8 +61,13 @@ class HandCandidate:
 
 
 class HandFinder:
-    """``process(bgr, foreground, skin, head_box, hand_half, shoulders) -> [HandCandidate]``
-    (working-resolution pixels)."""
+    """Skin regions -> hand points (working-resolution pixels).
+
+    :meth:`skin_mask` combines the face's skin colours (a look-up table over quantised
+    colours, built once per skin model), the foreground, the face-vs-person ratio histogram
+    and removes the face box; :meth:`process` runs the self-reducing K-means on it (for
+    (re)initialisation); :meth:`tips` gives, per connected skin region, its hand point, cheaply,
+    every frame (the hand trackers are drawn towards it)."""
 
     def __init__(self, options: HandFinderOptions | None = None,
                  skin: SkinOptions | None = None) -> None:
@@ -67,11 +75,22 @@ class HandFinder:
         self.skin = skin or SkinOptions()
         self.last_mask: np.ndarray | None = None  # the last skin mask (working resolution)
 
-    def skin_mask(self, bgr: np.ndarray, foreground: np.ndarray | None, model: SkinModel,
-                  head_box: tuple[float, float, float, float] | None) -> np.ndarray:
-        m = model.mask(bgr)
+    def skin_mask(self, skin_lut: np.ndarray, index: np.ndarray, foreground: np.ndarray | None,
+                  head_box: tuple[float, float, float, float] | None,
+                  bins: np.ndarray | None = None, face_hist: np.ndarray | None = None
+                  ) -> np.ndarray:
+        m = skin_lut[index]
         if foreground is not None:
             m &= foreground
+        if bins is not None and face_hist is not None and self.options.face_ratio > 0:
+            nb = face_hist.shape[0]
+            b = bins if foreground is None else bins[foreground]
+            fgh = np.bincount(b.ravel(), minlength=nb + 1)[:nb].astype(np.float64)
+            if fgh.sum() > 0:
+                fgh /= fgh.sum()
+                ok = face_hist >= self.options.face_ratio * fgh
+                ok = np.r_[ok, False]  # the void bin is never skin
+                m &= ok[np.minimum(bins, nb)]
         if head_box is not None:
             x, y, w, h = head_box
             k = self.options.face_margin
@@ -80,21 +99,20 @@ class HandFinder:
             x0, x1 = int(max(0, cx - k * w / 2)), int(min(W, cx + k * w / 2))
             y0, y1 = int(max(0, cy - k * h / 2)), int(min(H, cy + k * h * 0.75))
             m[y0:y1, x0:x1] = False
+        self.last_mask = m
         return m
 
-    def process(self, bgr: np.ndarray, foreground: np.ndarray | None, model: SkinModel,
-                head_box: tuple[float, float, float, float] | None,
-                hand_half: float, shoulders: dict[str, tuple[float, float]],
+    def process(self, m: np.ndarray, hand_half: float,
+                shoulders: dict[str, tuple[float, float]],
                 rng: np.random.Generator) -> list[HandCandidate]:
-        m = self.skin_mask(bgr, foreground, model, head_box)
-        self.last_mask = m
+        """The paper's K-means hand candidates of a skin mask (largest two regions)."""
+        import cv2
+
         ys, xs = np.nonzero(m)
         area = (2 * hand_half) ** 2
         min_size = max(4, int(self.skin.min_cluster_frac * area))
         if len(xs) < min_size:
             return []
-        import cv2
-
         _, comp = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
         reg = comp[ys, xs]
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
@@ -105,22 +123,43 @@ class HandFinder:
         clusters = reducing_kmeans(pts, self.skin.k_max, rng, min_size=max(2, min_size // step),
                                    merge_factor=self.skin.merge_factor,
                                    iters=self.skin.kmeans_iters, regions=reg)
+        return [HandCandidate(self._tip(c.points, c.centre, area / step, shoulders), c)
+                for c in clusters[:2]]
+
+    def tips(self, m: np.ndarray, hand_half: float,
+             shoulders: dict[str, tuple[float, float]]) -> list[tuple[float, float]]:
+        """One hand point per connected skin region big enough to be a hand."""
+        import cv2
+
+        area = (2 * hand_half) ** 2
+        min_size = max(4, int(self.skin.min_cluster_frac * area))
+        n, lab, stats, cents = cv2.connectedComponentsWithStats(m.view(np.uint8),
+                                                                connectivity=8)
         out = []
-        for c in clusters[:2] if len(clusters) > 2 else clusters:
-            out.append(HandCandidate(self._tip(c, area / step, shoulders), c))
+        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_size]
+        for i in big:
+            c = (float(cents[i][0]), float(cents[i][1]))
+            if stats[i, cv2.CC_STAT_AREA] <= 1.5 * self.options.tip_fraction * area:
+                out.append(c)
+                continue
+            x, y = stats[i, cv2.CC_STAT_LEFT], stats[i, cv2.CC_STAT_TOP]
+            w, h = stats[i, cv2.CC_STAT_WIDTH], stats[i, cv2.CC_STAT_HEIGHT]
+            yy, xx = np.nonzero(lab[y:y + h, x:x + w] == i)
+            pts = np.stack([xx + x, yy + y], axis=1).astype(np.float64)
+            out.append(self._tip(pts, c, area, shoulders))
         return out
 
-    def _tip(self, c: Cluster, area: float, shoulders: dict[str, tuple[float, float]]
-             ) -> tuple[float, float]:
+    def _tip(self, points: np.ndarray, centre: tuple[float, float], area: float,
+             shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
         keep = int(self.options.tip_fraction * area)
-        if c.size <= keep * 1.5 or not shoulders:
-            return c.centre
+        if len(points) <= keep * 1.5 or not shoulders:
+            return centre
         # the nearer shoulder is the arm's root; the hand is the blob's far end from it
-        sh = min(shoulders.values(), key=lambda s: (s[0] - c.centre[0]) ** 2
-                 + (s[1] - c.centre[1]) ** 2)
-        d = np.hypot(c.points[:, 0] - sh[0], c.points[:, 1] - sh[1])
-        idx = np.argsort(d)[-max(keep, 1):]
-        p = c.points[idx].mean(axis=0)
+        sh = min(shoulders.values(), key=lambda s: (s[0] - centre[0]) ** 2
+                 + (s[1] - centre[1]) ** 2)
+        d = np.hypot(points[:, 0] - sh[0], points[:, 1] - sh[1])
+        idx = np.argpartition(d, len(d) - max(keep, 1))[-max(keep, 1):]
+        p = points[idx].mean(axis=0)
         return float(p[0]), float(p[1])
 
 

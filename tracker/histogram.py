@@ -79,25 +79,34 @@ def hsi_bins(hsi: np.ndarray, options: HistogramOptions) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _lut(options: HistogramOptions) -> np.ndarray:
-    bits = options.lut_bits
-    n = 1 << bits
-    centres = ((np.arange(n) + 0.5) * (256.0 / n)).astype(np.uint8)
-    b, g, r = np.meshgrid(centres, centres, centres, indexing="ij")
-    bgr = np.stack([b, g, r], axis=-1).reshape(-1, 1, 3)
+    bgr = lut_centres(options.lut_bits)
     lut = hsi_bins(bgr_to_hsi(bgr).reshape(-1, 3), options)
     lut.flags.writeable = False
     return lut
 
 
+def colour_index(bgr: np.ndarray, bits: int) -> np.ndarray:
+    """HxW int32 index of each pixel's colour quantised to ``bits`` per channel (B, G, R)."""
+    q = np.asarray(bgr, dtype=np.uint8) >> (8 - bits)
+    return ((q[..., 0].astype(np.int32) << (2 * bits)) | (q[..., 1].astype(np.int32) << bits)
+            | q[..., 2])
+
+
+def lut_centres(bits: int) -> np.ndarray:
+    """(2^(3 bits), 1, 3) uint8 BGR colours at the centres of the quantisation cells, in
+    :func:`colour_index` order (for building per-colour look-up tables)."""
+    n = 1 << bits
+    centres = ((np.arange(n) + 0.5) * (256.0 / n)).astype(np.uint8)
+    b, g, r = np.meshgrid(centres, centres, centres, indexing="ij")
+    return np.stack([b, g, r], axis=-1).reshape(-1, 1, 3)
+
+
 def bin_image(bgr: np.ndarray, options: HistogramOptions,
-              mask: np.ndarray | None = None) -> np.ndarray:
-    """HxW uint8 bin index of every pixel of a BGR image; ``~mask`` pixels get the void bin."""
+              mask: np.ndarray | None = None, index: np.ndarray | None = None) -> np.ndarray:
+    """HxW uint8 bin index of every pixel of a BGR image; ``~mask`` pixels get the void bin.
+    ``index`` (from :func:`colour_index` with ``options.lut_bits``) saves recomputing it."""
     lut = _lut(options)
-    shift = 8 - options.lut_bits
-    bits = options.lut_bits
-    q = np.asarray(bgr, dtype=np.uint8) >> shift
-    idx = ((q[..., 0].astype(np.int32) << (2 * bits)) | (q[..., 1].astype(np.int32) << bits)
-           | q[..., 2])
+    idx = colour_index(bgr, options.lut_bits) if index is None else index
     out = lut[idx]
     if mask is not None:
         out = np.where(mask, out, np.uint8(options.void))

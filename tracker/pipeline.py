@@ -37,7 +37,7 @@ from .face import FaceDetection, FaceDetector, FaceOptions
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
 from .head import HeadTracker, head_options
-from .histogram import HistogramOptions, bin_image
+from .histogram import HistogramOptions, bin_image, colour_index
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
 from .types import JOINTS, Frame, JointEstimate, Status, TargetView, TrackResult
@@ -60,7 +60,7 @@ class TrackerOptions:
     foreground: ForegroundOptions = field(default_factory=ForegroundOptions)
     stereo: object | None = None  # tracker.depth.StereoOptions; None: the depth stage's default
     use_foreground: bool = True
-    detect_every: int = 2  # frames between face detections while looking for a person
+    detect_every: int = 3  # frames between whole-frame face detections (no background yet)
     confirm_detections: int = 2  # consecutive agreeing detections that start the head
     min_foreground_frac: float = 0.01  # of the image: less foreground means nobody is there
     recover_frames: int = 20
@@ -69,7 +69,13 @@ class TrackerOptions:
     hand_size: float = 0.45  # hand box half-side, as a fraction of the face box width
     find_hands_every: int = 1
     merge_frames: int = 12
+    face_zone: float = 1.0  # a hand within this many face boxes of the face's centre is on it
+    face_depth_gap: float = 0.08  # ...and merged with it unless this much nearer (m)
+    notip_frames: int = 10  # frames a hand may sit on skin that is no region's far end
     merge_distance: float = 0.8  # in hand box sizes
+    tip_weight: float = 0.8  # pull of a hand's particles towards its skin region's far end
+    tip_sigma: float = 0.6  # in hand box half-sides
+    tip_gate: float = 2.0  # a region's hand point further than this (hand sizes) is ignored
     hand_exclusion: float = 0.8  # weight lost by a hand particle on the other hand
     face_exclusion_mono: float = 0.6  # weight lost by a hand particle on the face (no depth)
     head_uv_offset: float = 0.0  # head point below the face box centre, in box heights
@@ -104,6 +110,7 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
+            tip_weight=0.0,
             body=replace(BodyOptions(), arm_learning=False), name="paper")
 
 
@@ -153,6 +160,7 @@ class Tracker:
             h.reset()
         self.body.reset()
         self.skin: SkinModel | None = None
+        self._skin_lut: np.ndarray | None = None
         self._pending: list[FaceDetection] = []
         self._since_detect = 10 ** 6
         self._recover_left = 0
@@ -160,6 +168,7 @@ class Tracker:
         self._last_head_depth: float | None = None
         self._last_hand: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._merge = {h: 0 for h in HANDS}
+        self._notip = {h: 0 for h in HANDS}
         self._frames = 0
         self._clusters: list[tuple[float, float]] = []
 
@@ -248,7 +257,8 @@ class Tracker:
                               interpolation=cv2.INTER_NEAREST).view(bool)
         else:
             fg_w = None
-        bins = bin_image(small, o.histogram, fg_w)
+        index = colour_index(small, o.histogram.lut_bits)
+        bins = bin_image(small, o.histogram, fg_w, index)
         tm["bins"] = (time.perf_counter() - t0) * 1e3
         # ---------------- supervision
         t0 = time.perf_counter()
@@ -261,13 +271,20 @@ class Tracker:
             self._look_for_face(col, small, bins, depth_w, fg_full, fg_w, fg_ready)
         tm["face"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        if self.head.active:
-            self._track_hands(bins, depth_w)
-        tm["hands"] = (time.perf_counter() - t0) * 1e3
+        skin = tips = None
+        if self.head.active and self._skin_lut is not None:
+            skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self.head.box(), bins,
+                                         self.head.state.initial)
+            tips = self.finder.tips(skin, self._hand_half(), self._shoulders())
+        tm["skin"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if self.head.active:
-            self._find_hands(small, fg_w)
-        tm["skin"] = (time.perf_counter() - t0) * 1e3
+            self._track_hands(bins, depth_w, tips)
+        tm["hands"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        if self.head.active and skin is not None:
+            self._find_hands(small, skin, fg_w, index)
+        tm["find"] = (time.perf_counter() - t0) * 1e3
         self._update_status()
         t0 = time.perf_counter()
         joints, targets = self._outputs(depth_w is not None)
@@ -335,7 +352,7 @@ class Tracker:
                 self.status = Status.NO_PERSON
                 self._last_head = None
         self._since_detect += 1
-        if self._since_detect < o.detect_every:
+        if self._since_detect < (1 if fg_ready else o.detect_every):
             return
         if fg_ready and fg_full is not None:
             frac = float(fg_w.mean()) if fg_w is not None else 0.0
@@ -352,7 +369,7 @@ class Tracker:
                        (ys.max() + 1) * inv + 8)
         recovering = self.status == Status.RECOVERING and self._last_head is not None
         dets = self.face.process(col, fg_full if fg_ready else None, roi,
-                                 use_profile=recovering and o.use_profile)
+                                 use_profile=o.use_profile and (recovering or fg_ready))
         if not dets:
             self._pending = []
             return
@@ -373,7 +390,9 @@ class Tracker:
             if math.hypot(d.centre[0] - p.centre[0], d.centre[1] - p.centre[1]) > 0.5 * d.box[2]:
                 self._pending = []
         self._pending.append(d)
-        need = 1 if recovering else o.confirm_detections
+        # on the foreground one detection suffices; on a whole frame (no background yet) the
+        # detection must repeat
+        need = 1 if (recovering or fg_ready) else o.confirm_detections
         if len(self._pending) < need:
             return
         self._start_head(col, small, bins, depth_w, d)
@@ -386,6 +405,8 @@ class Tracker:
         if not self.head.init(bins, centre, half, depth_w):
             return
         self.skin = SkinModel.from_face(col, det.box, self.options.skin)
+        self._skin_lut = (None if self.skin is None
+                          else self.skin.lut(self.options.histogram.lut_bits))
         self._pending = []
         self.status = Status.INITIALISING
         for hd in self.hands.values():
@@ -396,16 +417,60 @@ class Tracker:
         b = self.head.box()
         return self.options.hand_size * (b[2] if b is not None else 20.0)
 
-    def _track_hands(self, bins, depth_w) -> None:
+    def _on_face(self, trk, hb, depth_w) -> str:
+        """'' (not on the face), 'front' (on the face's box but nearer the camera) or 'merged'
+        (on the face, at its depth or without depth to tell)."""
+        if hb is None or trk.state is None:
+            return ""
+        hx, hy, hw, hh = hb
+        e = trk.state.estimate
+        k = self.options.face_zone
+        if not (abs(e[0] - (hx + hw / 2)) < k * hw and abs(e[1] - (hy + hh / 2)) < k * hh):
+            return ""
+        zh, zt = self.head.state.depth, trk.state.depth
+        if depth_w is not None and zh is not None and zt is not None \
+                and zh - zt > self.options.face_depth_gap:
+            return "front"
+        return "merged"
+
+    def _shoulders(self) -> dict[str, tuple[float, float]]:
+        hb = self.head.box()
+        fw = hb[2]
+        hcx, hcy = hb[0] + hb[2] / 2, hb[1] + hb[3] / 2
+        bo = self.options.body
+        return {"left": (hcx + bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw),
+                "right": (hcx - bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw)}
+
+    def _track_hands(self, bins, depth_w, tips) -> None:
         o = self.options
         hb = self.head.box()
+        half = self._hand_half()
         for name, trk in self.hands.items():
             if not trk.active:
                 continue
             other = self.hands[HANDS[1 - HANDS.index(name)]]
+            tip = None
+            if tips is not None and o.tip_weight > 0:
+                prev = trk.state.estimate[:2] + trk.state.estimate[4:6]
+                oth = other.state.estimate[:2] if other.active else None
+                for t in sorted(tips, key=lambda t: math.hypot(t[0] - prev[0], t[1] - prev[1])):
+                    d = math.hypot(t[0] - prev[0], t[1] - prev[1])
+                    if d >= o.tip_gate * 2 * half:
+                        break
+                    # a hand point nearer the other hand is the other hand's
+                    if oth is not None and math.hypot(t[0] - oth[0], t[1] - oth[1]) < d:
+                        continue
+                    tip = np.asarray(t)
+                    break
+                on_face = self._on_face(trk, hb, depth_w) == "front"
+                self._notip[name] = 0 if (tip is not None or on_face) else self._notip[name] + 1
 
-            def penalty(c, half, other=other):
+            def penalty(c, half, other=other, tip=tip):
                 f = np.ones(c.shape[0])
+                if tip is not None:
+                    s2 = (o.tip_sigma * float(np.mean(half))) ** 2
+                    d2 = np.sum((c - tip[None]) ** 2, axis=1)
+                    f *= (1 - o.tip_weight) + o.tip_weight * np.exp(-0.5 * d2 / s2)
                 if o.hand_exclusion > 0 and other.active:
                     oc = other.state.estimate[:2]
                     r = max(1.0, float(np.mean(half)))
@@ -422,25 +487,20 @@ class Tracker:
             self._last_hand[name] = tuple(trk.state.estimate[:2])
             # merged with the face or the other hand for too long: lost
             e = trk.state.estimate
-            merged = False
-            if hb is not None:
-                hx, hy, hw, hh = hb
-                on_face = abs(e[0] - (hx + hw / 2)) < hw * 0.35 and abs(e[1] - (hy + hh / 2)) < hh * 0.35
-                if on_face and depth_w is not None and self.head.state.depth is not None \
-                        and trk.state.depth is not None:
-                    on_face = abs(trk.state.depth - self.head.state.depth) < 0.08
-                merged |= on_face
+            merged = self._on_face(trk, hb, depth_w) == "merged"
             if other.active:
                 d = math.hypot(e[0] - other.state.estimate[0], e[1] - other.state.estimate[1])
                 if d < o.merge_distance * 2 * self._hand_half() and \
                         trk.state.score <= other.state.score:
                     merged = True
             self._merge[name] = self._merge[name] + 1 if merged else 0
-            if trk.lost or self._merge[name] >= o.merge_frames:
+            if trk.lost or self._merge[name] >= o.merge_frames \
+                    or self._notip[name] >= o.notip_frames:
                 trk.reset()
                 self._merge[name] = 0
+                self._notip[name] = 0
 
-    def _find_hands(self, small, fg_w) -> None:
+    def _find_hands(self, small, skin, fg_w, index) -> None:
         missing = [h for h in HANDS if not self.hands[h].active]
         if not missing or self.skin is None:
             return
@@ -448,12 +508,8 @@ class Tracker:
             return
         hb = self.head.box()
         half = self._hand_half()
-        fw = hb[2]
-        hcx, hcy = hb[0] + hb[2] / 2, hb[1] + hb[3] / 2
-        bo = self.options.body
-        shoulders = {"left": (hcx + bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw),
-                     "right": (hcx - bo.shoulder_half_width * fw, hcy + bo.shoulder_drop * fw)}
-        cands = self.finder.process(small, fg_w, self.skin, hb, half, shoulders, self.rng)
+        hcx = hb[0] + hb[2] / 2
+        cands = self.finder.process(skin, half, self._shoulders(), self.rng)
         self._clusters = [c.centre for c in cands]
         if not cands:
             return
@@ -465,7 +521,7 @@ class Tracker:
         bins = None
         for name, j in assign.items():
             if bins is None:  # the hands' reference histograms hold skin pixels only
-                bins = bin_image(small, self.options.histogram, self.finder.last_mask)
+                bins = bin_image(small, self.options.histogram, skin, index)
             c = cands[j].centre
             self.hands[name].init(bins, c, (half, half), None)
             self._last_hand[name] = c

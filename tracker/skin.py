@@ -25,8 +25,8 @@ from .color import bgr_to_hsi
 @dataclass(frozen=True)
 class SkinOptions:
     face_core: float = 0.6  # central fraction of the face box whose pixels train the model
-    max_mahalanobis: float = 3.0
-    intensity_range: tuple[float, float] = (0.35, 2.2)  # relative to the face's median intensity
+    max_mahalanobis: float = 2.5
+    intensity_range: tuple[float, float] = (0.5, 2.0)  # relative to the face's median intensity
     min_sigma: float = 0.02  # floor of the hue/saturation standard deviations
     k_max: int = 3
     merge_factor: float = 1.0  # centres closer than merge_factor*(r1+r2) are one region
@@ -86,6 +86,13 @@ class SkinModel:
         mean = feats.mean(axis=0)
         cov = np.cov(feats.T) + np.eye(2) * o.min_sigma ** 2
         return SkinModel(mh, mean, np.linalg.inv(cov), float(np.median(hsi[keep, 2])), o)
+
+    def lut(self, bits: int) -> np.ndarray:
+        """Bool look-up table over colours quantised to ``bits`` per channel
+        (:func:`tracker.histogram.colour_index` order): skin or not."""
+        from .histogram import lut_centres
+
+        return self.mask(lut_centres(bits)).reshape(-1)
 
     def mask(self, bgr: np.ndarray) -> np.ndarray:
         """HxW bool: the pixels whose colour fits the face's skin."""

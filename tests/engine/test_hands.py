@@ -3,7 +3,7 @@ import numpy as np
 
 from tracker.hands import HandFinder, HandTracker, assign_candidates, hand_options
 from tracker.head import head_options
-from tracker.histogram import HistogramOptions, bin_image
+from tracker.histogram import HistogramOptions, bin_image, colour_index
 from tracker.skin import SkinModel
 
 from ._blobs import SHIRT, SKIN, background, draw_blob, trajectory
@@ -30,7 +30,8 @@ def test_finder_finds_and_names_two_hands(rng):
     skin = SkinModel.from_face(img, (142, 38, 36, 44))
     hb = (142.0, 38.0, 36.0, 44.0)
     f = HandFinder()
-    cands = f.process(img, fg, skin, hb, 9.0, {"left": (200, 95), "right": (120, 95)}, rng)
+    m = f.skin_mask(skin.lut(5), colour_index(img, 5), fg, hb)
+    cands = f.process(m, 9.0, {"left": (200, 95), "right": (120, 95)}, rng)
     assert len(cands) == 2
     got = assign_candidates([c.centre for c in cands], 160.0, ["left_hand", "right_hand"],
                             {"left_hand": None, "right_hand": None}, [], 18.0)
@@ -44,11 +45,15 @@ def test_finder_finds_and_names_two_hands(rng):
 def test_finder_puts_the_hand_at_the_far_end_of_a_bare_forearm(rng):
     img, fg = _scene(rng, [(240, 200)], forearm=((205, 120), (240, 200)))
     skin = SkinModel.from_face(img, (142, 38, 36, 44))
-    cands = HandFinder().process(img, fg, skin, (142.0, 38.0, 36.0, 44.0), 9.0,
-                                 {"left": (200, 95), "right": (120, 95)}, rng)
+    f = HandFinder()
+    m = f.skin_mask(skin.lut(5), colour_index(img, 5), fg, (142.0, 38.0, 36.0, 44.0))
+    sh = {"left": (200, 95), "right": (120, 95)}
+    cands = f.process(m, 9.0, sh, rng)
     assert len(cands) == 1
     c = cands[0].centre
     assert np.hypot(c[0] - 240, c[1] - 200) < 10
+    tips = f.tips(m, 9.0, sh)  # the per-frame version agrees
+    assert len(tips) == 1 and np.hypot(tips[0][0] - 240, tips[0][1] - 200) < 10
 
 
 def test_guided_redetection_follows_the_last_position():

@@ -21,9 +21,14 @@ a = Analysis(
         "tracker.commands.disparity", "tracker.commands.gestures", "tracker.commands.serve",
         "app.commands.calibrate", "app.main", "pyqtgraph.opengl", "OpenGL.platform.egl",
         "OpenGL.platform.glx",
+        # pynput picks its backend at import time from the display; the build may run without
+        # one, so its X11 backends are named here
+        "pynput.keyboard._xorg", "pynput.mouse._xorg", "pynput._util.xorg",
+        "pynput.keyboard._uinput", "pynput.mouse._dummy", "pynput.keyboard._dummy",
     ],
-    excludes=["torch", "tensorflow", "matplotlib", "IPython", "jupyter", "dash", "plotly",
-              "open3d.ml", "sklearn", "pandas", "tkinter"],
+    # open3d 0.20 imports open3d.ml, plotly and dash (open3d.visualization.draw_plotly) at
+    # import time, so those stay in; the heavy optional ML stacks are left out
+    excludes=["torch", "tensorflow", "IPython", "jupyter", "sklearn", "pandas", "tkinter"],
     noarchive=False,
 )
 pyz = PYZ(a.pure)

@@ -422,3 +422,19 @@ def test_gestures_scenario_moves_between_gestures_do_not_look_like_gestures():
             if not any(g.start - w <= i <= g.end for g in labels):
                 spurious.append((name, i))
     assert not spurious, spurious[:5]
+
+
+def test_spec_reopens_the_same_scene_and_realtime_paces():
+    import time
+
+    from tracker.sources.spec import parse_synthetic
+
+    s = SyntheticSource("cross", "stereo", frames=50, seed=4, present=True, width=160, height=120)
+    assert s.info.spec == "synthetic:cross?kind=stereo&seed=4&frames=50&present=1"
+    name, kw = parse_synthetic(s.info.spec, s.info.spec.split(":", 1)[1])
+    assert name == "cross" and kw == {"kind": "stereo", "seed": 4, "frames": 50, "present": True}
+    assert SyntheticSource("calm").info.spec == "synthetic:calm"
+    rt = SyntheticSource("calm", "mono", frames=6, seed=0, realtime=True, width=160, height=120)
+    t0 = time.monotonic()
+    n = sum(1 for _ in rt)
+    assert n == 6 and time.monotonic() - t0 >= 5 / 30.0 - 1e-3

@@ -228,9 +228,10 @@ def build_room(rng: np.random.Generator, camera_height: float, skin: np.ndarray 
         zz = wz0 + frac * wzl
         boxes.append((np.array([min(wx, wx - sgn * 0.05), wy0, zz - 0.03]),
                       np.array([max(wx, wx - sgn * 0.05), wy1, zz + 0.03]), "skirting"))
-    # the main light: a ceiling lamp in front of the person (sometimes the window side of it)
+    # the main light: a lamp near the ceiling, above and behind the camera or a little in front
+    # (sometimes on the window's side)
     room.light_pos = np.array([float(rng.uniform(-1.2, 1.2)) if rng.random() < 0.6 else wx - sgn * 0.6,
-                               fy - height + float(rng.uniform(0.2, 0.45)), float(rng.uniform(0.2, 1.2))])
+                               fy - height + float(rng.uniform(0.3, 0.7)), float(rng.uniform(-0.3, 0.6))])
     # a door on the other side wall
     dx = right_x if wx < 0 else left_x
     dz = float(rng.uniform(1.6, back_z - 1.0))

@@ -275,7 +275,11 @@ class SyntheticSource(Source):
                                             np.random.default_rng([self.seed, sidx, 7010]))
             v.prepare_depth(self.depth_sensor)
         self.calibration = self._calibration(intrinsics)
-        spec = f"synthetic:{scenario}"
+        query = [f"kind={kind}"] if kind != "rgbd" else []
+        query += [f"seed={self.seed}"] if self.seed else []
+        query += [f"frames={int(frames)}"] if frames is not None and int(frames) != 300 else []
+        query += ["present=1"] if self.present else []
+        spec = f"synthetic:{scenario}" + ("?" + "&".join(query) if query else "")
         desc = (f"synthetic scenario '{scenario}' ({kind}, seed {self.seed}"
                 f"{', present from the start' if self.present else ''}), {self.width}x{self.height}")
         self.info = SourceInfo(spec=spec, kind=kind, description=desc, live=False,

@@ -1,4 +1,4 @@
-"""Time plots: the hands' x/y/z over the last seconds, and processing fps / latency."""
+"""Time plots: the hands' x/y/z over the last seconds, processing fps and latency."""
 
 from __future__ import annotations
 
@@ -29,7 +29,8 @@ class _Series:
 
 
 class PlotsPanel(QtWidgets.QWidget):
-    """Two plots side by side over the same time axis (seconds before now)."""
+    """Plots side by side over the same time axis (seconds before now): the hands' position,
+    frames per second (engine and display) and latency."""
 
     AXES = ("x", "y", "z")
     HAND_PENS = {
@@ -47,11 +48,16 @@ class PlotsPanel(QtWidgets.QWidget):
         self.hands.addLegend(offset=(4, 4), labelTextSize="7pt", colCount=2)
         self.hands.setLabel("bottom", "s")
         self.hands.showGrid(x=True, y=True, alpha=0.2)
-        self.perf = pg.PlotWidget(title="processing")
+        self.perf = pg.PlotWidget(title="frames per second")
         self.perf.addLegend(offset=(4, 4), labelTextSize="7pt")
         self.perf.setLabel("bottom", "s")
         self.perf.showGrid(x=True, y=True, alpha=0.2)
-        for w in (self.hands, self.perf):
+        self.perf.setYRange(0, 35)
+        self.perf.enableAutoRange(axis="y", enable=True)
+        self.latency = pg.PlotWidget(title="latency (ms, capture to result)")
+        self.latency.setLabel("bottom", "s")
+        self.latency.showGrid(x=True, y=True, alpha=0.2)
+        for w in (self.hands, self.perf, self.latency):
             w.setXRange(-HISTORY_S, 0, padding=0)
             w.setMinimumHeight(110)
             w.setMinimumWidth(220)
@@ -63,10 +69,10 @@ class PlotsPanel(QtWidgets.QWidget):
             style = pg.mkPen(rgb, width=1.5)
             self.curves[(hand, ax)] = self.hands.plot(name=f"{side} {ax}", pen=style)
             self.series[(hand, ax)] = _Series()
-        for key, rgb, name in (("engine_fps", (80, 200, 255), "engine fps"),
-                               ("display_fps", (255, 255, 255), "display fps"),
-                               ("latency_ms", (255, 140, 0), "latency ms")):
-            self.curves[key] = self.perf.plot(name=name, pen=pg.mkPen(rgb, width=1.5))
+        for key, rgb, name, plot in (("engine_fps", (80, 200, 255), "engine", self.perf),
+                                     ("display_fps", (255, 255, 255), "display", self.perf),
+                                     ("latency_ms", (255, 140, 0), "latency", self.latency)):
+            self.curves[key] = plot.plot(name=name, pen=pg.mkPen(rgb, width=1.5))
             self.series[key] = _Series()
         self.updates = 0
 

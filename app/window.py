@@ -626,7 +626,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _default_layout(self) -> None:
         self.resizeDocks([self.settings_dock], [330], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.plots_dock], [230], QtCore.Qt.Orientation.Vertical)
-        self.resizeDocks([self.plots_dock, self.log_dock], [820, 380],
+        self.resizeDocks([self.plots_dock, self.log_dock], [980, 360],
                          QtCore.Qt.Orientation.Horizontal)
         self._splitters["top"].setSizes([640, 560])
         self._splitters["main"].setSizes([430, 240])

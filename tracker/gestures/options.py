@@ -63,6 +63,7 @@ class GestureOptions:
     max_hand_speed: float = 6.0  # m/s; a faster jump between frames is a tracking glitch
     smoothing: OneEuroParams = OneEuroParams(min_cutoff=3.0, beta=1.0, d_cutoff=1.0)
     history_s: float = 2.5
+    hysteresis: float = 0.5  # a state ends when its measure falls below this fraction
     max_gap_s: float = 0.3  # a hand missing longer than this starts afresh
 
     # --- strokes: swipes, push, pull

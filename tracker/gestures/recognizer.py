@@ -120,7 +120,6 @@ class _Hand:
     last_raw: np.ndarray | None = None
     last_t: float | None = None
     busy: bool = False
-    busy_since: float = 0.0
     pending: tuple[str, float, float, float, int] | None = None  # name, dist, dur, t, frame
     last_stroke: str | None = None
     last_settle_t: float = -np.inf
@@ -392,7 +391,7 @@ class GestureRecognizer:
                         out.append(self._event(s, "raise_hand", h.name,
                                                height * o.gain("raise_hand") / o.raise_height,
                                                height=height, held=s.t - h.raise_since))
-            elif height < 0.5 * o.raise_height:
+            elif height < o.hysteresis * o.raise_height:
                 h.raise_since, h.raise_fired = None, False
 
         # strokes
@@ -402,7 +401,7 @@ class GestureRecognizer:
                 name, dist, dur, _, _ = h.pending
                 h.pending = None
                 # settled above the head: a raise; moving sideways up there: the start of a wave
-                if not self._above_head(p, head, 0.5) and not pointer_hand and (
+                if not self._above_head(p, head, o.hysteresis) and not pointer_hand and (
                         h.wave.direction == 0):
                     out.append(self._event(s, name, h.name, dist * o.gain(name) /
                                            o.swipe_distance, distance=dist, duration=dur,
@@ -418,13 +417,13 @@ class GestureRecognizer:
         if st is None:
             return out
         name, dist, dur, k = st
-        h.busy, h.busy_since = True, s.t
+        h.busy = True
         suppressed = (
             pointer_hand
             or self._two_busy
             or (h.last_stroke == _OPPOSITE[name]
                 and times[k] - h.last_settle_t < o.return_window_s)
-            or (name == "swipe_down" and self._above_head(pos[k], head, 0.5))
+            or (name == "swipe_down" and self._above_head(pos[k], head, o.hysteresis))
             or (name == "swipe_down" and times[k] - h.last_reversal_t < o.return_window_s)
             or (name in _LATERAL and waving)
             or (name in _LATERAL and self._other_moves_opposite(other, times[k], pu[-1] - pu[k]))
@@ -616,7 +615,7 @@ class GestureRecognizer:
             self._two_last = name
         for h in self._hands.values():  # a two-hand motion is not also a one-hand stroke
             if not h.busy:
-                h.busy, h.busy_since = True, h.last_t or 0.0
+                h.busy = True
 
     def _clap(self, s: BodySample, times, Lp, Rp, d) -> GestureEvent | None:
         o = self.options
@@ -773,7 +772,7 @@ class GestureRecognizer:
                                        x=x0, y=y0, distance=float(np.max(fwd))))
                 self._dwell_anchor = (x0, y0, s.t)
                 self._dwell_fired = True
-            elif not self._click_armed and float(np.max(np.abs(fwd))) < thr / 2 and settled(
+            elif not self._click_armed and float(np.max(np.abs(fwd))) < thr * o.hysteresis and settled(
                     times, pos, o.settle_window_s, o.settle_distance):
                 self._click_armed = True
         self._pointer = PointerState(True, o.pointer_hand, float(cx), float(cy), float(rx),

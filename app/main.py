@@ -14,6 +14,8 @@ from pathlib import Path
 
 log = logging.getLogger("bodydesk.gui")
 
+#: How long ``--screenshot`` without ``--quit-after`` runs before taking the picture (s).
+DEFAULT_SCREENSHOT_AFTER_S = 5.0
 #: Python's thread switch interval while the window runs (the default is 5 ms).
 GIL_SWITCH_INTERVAL_S = 0.001
 
@@ -70,6 +72,28 @@ def save_screenshot(window, path: str | os.PathLike) -> Path:
     return path
 
 
+def _close_on_signals(window) -> None:
+    """Ctrl-C and SIGTERM close the window the normal way (a recording is closed properly)."""
+    import signal
+
+    from PySide6 import QtCore
+
+    def handler(signum, frame) -> None:  # noqa: ARG001
+        log.info("signal %s: closing the window", signum)
+        QtCore.QTimer.singleShot(0, window.close)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, handler)
+        except (ValueError, OSError):  # not the main thread, or not supported here
+            pass
+    # let the interpreter run its signal handlers while Qt's event loop waits
+    timer = QtCore.QTimer(window)
+    timer.setInterval(200)
+    timer.timeout.connect(lambda: None)
+    timer.start()
+
+
 def run(args) -> int:
     from PySide6 import QtCore
 
@@ -81,8 +105,12 @@ def run(args) -> int:
     screenshot = getattr(args, "screenshot", None)
     if quit_after is not None and quit_after < 0:
         raise InputError("--quit-after must be a positive number of seconds")
-    if screenshot is not None and quit_after is None:
-        quit_after = 5.0
+    if screenshot is not None:
+        if Path(screenshot).suffix.lower() not in (".png", ".jpg", ".jpeg", ".bmp"):
+            raise InputError(f"{screenshot}: the screenshot's name must end in .png "
+                             "(or .jpg, .bmp)")
+        if quit_after is None:
+            quit_after = DEFAULT_SCREENSHOT_AFTER_S
     # the engine threads hold the GIL in many short numpy steps; a short switch interval keeps
     # the GUI thread's many small Python calls (painting) from waiting 5 ms for each
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
@@ -96,14 +124,16 @@ def run(args) -> int:
     window = MainWindow(getattr(args, "source", None))
     window.show()
     result = {"code": 0}
+    _close_on_signals(window)
 
     def finish() -> None:
         if screenshot:
             try:
                 p = save_screenshot(window, screenshot)
-                print(f"bodydesk: screenshot saved to {p} (display {window.display_fps:.1f} fps, "
-                      f"engine {window.worker.latest.engine_fps if window.worker and window.worker.latest else 0:.1f} fps)",
-                      file=sys.stderr)
+                latest = window.worker.latest if window.worker is not None else None
+                engine = latest.engine_fps if latest is not None else 0.0
+                print(f"bodydesk: screenshot saved to {p} (display {window.display_fps:.1f} "
+                      f"fps, engine {engine:.1f} fps)", file=sys.stderr)
             except InputError as exc:
                 print(f"bodydesk: {exc.message}", file=sys.stderr)
                 result["code"] = 2

@@ -56,3 +56,43 @@ def test_the_command_saves_a_screenshot_and_exits_0(tmp_path):
     assert arr.reshape(-1, 3).std(axis=0).max() > 20
     assert "screenshot saved" in res.stderr
     assert (tmp_path / "cfg" / "gui.json").is_file()  # settings saved on the way out
+
+
+@pytest.mark.slow
+def test_sigterm_while_recording_closes_the_recording(tmp_path):
+    """A window killed politely (SIGTERM) stops its worker and closes the recording."""
+    import signal
+    import time
+
+    from tracker.recording import open_recording
+
+    env = dict(os.environ, BODYDESK_CONFIG_DIR=str(tmp_path / "cfg"),
+               BODYDESK_LOG_DIR=str(tmp_path / "log"), QT_QPA_PLATFORM="xcb",
+               BODYDESK_FAKE_DEVICES="0:size=320x240,fps=30")
+    out = tmp_path / "rec"
+    code = ("import sys; from app.cli import main; import app.window as w; "
+            "orig = w.MainWindow._on_opened\n"
+            "def opened(self, o):\n"
+            f"    orig(self, o); self.start_recording(__import__('pathlib').Path({str(out)!r}))\n"
+            "w.MainWindow._on_opened = opened\n"
+            "sys.exit(main(['--source', 'camera:0']))\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if open_recording(out).meta.frames >= 20:
+                    break
+            except Exception:  # noqa: BLE001 - not written yet
+                pass
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    rec = open_recording(out)
+    assert rec.meta.frames >= 20 and len(list(rec)) == rec.meta.frames

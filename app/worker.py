@@ -45,6 +45,8 @@ from tracker.types import Frame, TrackResult
 
 log = logging.getLogger("bodydesk.gui")
 
+#: Of a run of engine errors on consecutive frames, every n-th is logged with its traceback.
+ERROR_LOG_EVERY = 100
 #: Make a source from a spec in the capture thread (opening a camera may block for seconds).
 SourceFactory = Callable[[str], Source]
 #: Make an engine for a calibration in the engine thread.
@@ -604,7 +606,9 @@ class Worker(QtCore.QObject):
                     except Exception as exc:  # noqa: BLE001 - never crash on an engine error
                         errors_in_row += 1
                         error = f"engine error on frame {item.frame.index}: {type(exc).__name__}: {exc}"
-                        log.error("%s\n%s", error, traceback.format_exc())
+                        if errors_in_row % ERROR_LOG_EVERY == 1:  # not a traceback a frame
+                            log.error("%s (%d in a row)\n%s", error, errors_in_row,
+                                      traceback.format_exc())
                         if errors_in_row == 1:
                             self._t_event.emit(error)
                 if result is not None and gestures is not None:

@@ -190,6 +190,9 @@ class GesturesPanel(QtWidgets.QWidget):
             act = QtWidgets.QTableWidgetItem("")
             act.setFlags(QtCore.Qt.ItemFlag.ItemIsEnabled | QtCore.Qt.ItemFlag.ItemIsSelectable)
             self.table.setItem(r, 3, act)
+        hh = self.table.horizontalHeader()
+        for c in (0, 1, 2):
+            hh.setSectionResizeMode(c, QtWidgets.QHeaderView.ResizeMode.ResizeToContents)
         self.table.itemChanged.connect(self._table_item_changed)
         self.table.cellClicked.connect(lambda r, _c: self.gesture_box.setCurrentIndex(r))
         lay.addWidget(self.table, 1)
@@ -277,8 +280,7 @@ class GesturesPanel(QtWidgets.QWidget):
 
     def _refresh_profile(self) -> None:
         pm = self.profiles
-        self.profile_label.setText(f"Active: {pm.active.name}. Why: {pm.reason}. "
-                                   f"({self.foreground_note})")
+        self.profile_label.setText(f"Active: {pm.reason}. ({self.foreground_note})")
         cur = self.profile_box.currentIndex()
         self.profile_box.blockSignals(True)
         self.profile_box.clear()

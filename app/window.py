@@ -26,6 +26,8 @@ log = logging.getLogger("bodydesk.gui")
 
 #: The synthetic scenario a fresh install shows.
 DEFAULT_SCENARIO = "calm"
+#: The panes repaint at the screen's refresh rate, at most this often (Hz).
+MAX_DISPLAY_HZ = 60.0
 #: How often the plots are redrawn (Hz); panes follow the display timer.
 PLOT_HZ = 10.0
 #: The window's size on first start (pixels), if the screen is large enough.
@@ -110,7 +112,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def __init__(self, spec: str | None = None, *, store: SettingsStore | None = None,
                  source_factory: Callable | None = None, engine_factory: Callable | None = None,
-                 options: Any = None, display_hz: float = 60.0, stall_timeout: float = 3.0,
+                 options: Any = None, display_hz: float | None = None,
+                 stall_timeout: float = 3.0,
                  probe_cameras: bool = True, gesture_factory: Callable | None = None) -> None:
         super().__init__()
         self.setWindowTitle("bodydesk")
@@ -138,6 +141,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self._restore_layout()
         self._timer = QtCore.QTimer(self)
         self._timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
+        if display_hz is None:
+            screen = QtGui.QGuiApplication.primaryScreen()
+            rate = screen.refreshRate() if screen is not None else 0.0
+            display_hz = min(MAX_DISPLAY_HZ, rate) if rate and rate > 1 else MAX_DISPLAY_HZ
         self._timer.setInterval(max(1, int(1000 / display_hz)))
         self._timer.timeout.connect(self._repaint)
         self._timer.start()

@@ -86,6 +86,9 @@ class ForegroundOptions:
     max_person_distance_m: float = 2.5
     #: share of learning samples with a measurement below which the background counts as a hole
     depth_valid_fraction: float = 0.3
+    #: a learned pixel measured farther than its background (by the depth margin) this many
+    #: frames in a row takes the new depth and forgets its colour model (0: never)
+    recede_frames: int = 3
 
     # colour model
     use_color: bool = True
@@ -97,6 +100,9 @@ class ForegroundOptions:
     min_sigma_intensity: float = 0.035
     #: below this intensity the chroma is shrunk linearly towards grey (sensor noise dominates)
     dark_intensity: float = 0.12
+    #: a pixel with the background's chroma and between this share of its intensity and all of
+    #: it is a cast shadow, not foreground (0: no shadow model)
+    shadow_min_ratio: float = 0.0
 
     # illumination
     normalize_illumination: bool = True
@@ -131,7 +137,7 @@ class ForegroundOptions:
         """The paper's section 3.2 as published: a static background (no adaptation, no
         illumination correction) and the plain AND of the depth and colour masks."""
         base = dict(adapt_rate=0.0, depth_adapt_rate=0.0, normalize_illumination=False,
-                    strong_depth_margin_m=math.inf)
+                    strong_depth_margin_m=math.inf, recede_frames=0)
         base.update(overrides)
         return cls(**base)
 
@@ -151,10 +157,12 @@ class ForegroundOptions:
         need(self.hole_radius >= 0 and self.adapt_margin >= 0, "radii must be >= 0")
         need(self.max_person_distance_m > 0, "max_person_distance_m must be > 0")
         need(0.0 <= self.depth_valid_fraction <= 1.0, "depth_valid_fraction must be in [0, 1]")
+        need(self.recede_frames >= 0, "recede_frames must be >= 0")
         need(self.color_k_sigma > 0 and self.intensity_k_sigma > 0, "k_sigma must be > 0")
         need(self.min_sigma_chroma > 0 and self.min_sigma_intensity > 0,
              "minimum sigmas must be > 0")
         need(0.0 < self.dark_intensity < 1.0, "dark_intensity must be in (0, 1)")
+        need(0.0 <= self.shadow_min_ratio < 1.0, "shadow_min_ratio must be in [0, 1)")
         need(self.gain_sample_step >= 1 and self.gain_min_samples >= 1
              and self.gain_min_tile_samples >= 1, "gain sampling must be >= 1")
         need(len(self.gain_tiles) == 2 and min(self.gain_tiles) >= 1,
@@ -233,14 +241,23 @@ def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
 
 def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
                     options: ForegroundOptions) -> np.ndarray:
-    """Per-pixel colour test: True where ``feat`` is outside the background Gaussian."""
+    """Per-pixel colour test: True where ``feat`` is outside the background Gaussian.
+
+    With ``shadow_min_ratio > 0`` a pixel whose chroma matches and whose intensity is between
+    ``shadow_min_ratio`` and 1 times the background's is a cast shadow, not a deviation.
+    """
     d = feat - mean
     d *= d
     vc = np.maximum(var[..., :2], np.float32(options.min_sigma_chroma ** 2))
     chroma2 = d[..., 0] / vc[..., 0] + d[..., 1] / vc[..., 1]
     vi = np.maximum(var[..., 2], np.float32(options.min_sigma_intensity ** 2))
-    return (chroma2 > np.float32(options.color_k_sigma ** 2)) | (
-        d[..., 2] > vi * np.float32(options.intensity_k_sigma ** 2))
+    chroma_dev = chroma2 > np.float32(options.color_k_sigma ** 2)
+    int_dev = d[..., 2] > vi * np.float32(options.intensity_k_sigma ** 2)
+    if options.shadow_min_ratio > 0:
+        i, mi = feat[..., 2], mean[..., 2]
+        shadow = (i < mi) & (i >= np.float32(options.shadow_min_ratio) * mi)
+        int_dev &= ~shadow
+    return chroma_dev | int_dev
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
@@ -428,6 +445,7 @@ class Foreground:
         self._z_mean = np.full(shp, np.nan, np.float32)
         self._z_fill: np.ndarray | None = None  # interpolated background, refreshed on change
         self._z_fill_dirty = True
+        self._recede = np.zeros(shp, np.uint16)  # frames in a row seen behind the background
         self._exclude = np.zeros(shp, bool)  # previous frame's no-learn zone
         self._hinted = np.zeros(shp, bool)  # pixels the hint has covered at least once
         self._gains = np.ones(3, np.float32)
@@ -725,8 +743,29 @@ class Foreground:
                 # OpenCV blends NaN sources even outside the mask: pass zeros there
                 cv2.accumulateWeighted(np.where(valid, z, np.float32(0)), self._z_mean,
                                        o.depth_adapt_rate, ad.view(np.uint8))
+            if not learning and o.recede_frames > 0:
+                self._recede_background(z, valid)
         if not np.array_equal(before, np.isfinite(self._z_mean)):
             self._z_fill_dirty = True
+
+    def _recede_background(self, z: np.ndarray, valid: np.ndarray) -> None:
+        """Nothing stands behind the background: a learned pixel measured farther than its
+        background (by the depth margin) for ``recede_frames`` frames in a row learned
+        something that has since moved away (a person present while learning, a chair moved).
+        Its depth becomes the new measurement and its colour model is dropped (to be completed
+        again while the depth says background)."""
+        o = self.options
+        with np.errstate(invalid="ignore"):
+            thr = np.float32(o.depth_margin_m) + np.float32(o.depth_margin_rel) * self._z_mean
+            far = valid & self._z_known & (z > self._z_mean + thr)
+        self._recede = np.where(far, self._recede + np.uint16(1), np.uint16(0)).astype(np.uint16)
+        flip = self._recede >= o.recede_frames
+        if flip.any():
+            self._z_mean[flip] = z[flip]
+            self._recede[flip] = 0
+            self._c_known &= ~flip
+            self._c_model &= ~flip
+            self._reset_color_sums(flip)
 
     def _set_color_from_sums(self, sel: np.ndarray) -> None:
         n = np.maximum(self._c_cnt, 1.0)[..., None]

@@ -325,3 +325,33 @@ def test_missing_depth_frames_fall_back_to_colour():
         r = fg.process(img, None if i < 45 else z)
         assert iou(r.mask, m) >= 0.85, i
         assert (r.depth_mask is None) == (i < 45)
+
+
+def test_person_present_from_frame_zero_without_any_hint_rgbd():
+    # nobody says where the person is, and they sit still while the background is learned, so
+    # they are learned into it; as they move they are recovered: nothing stands behind the
+    # background, so a pixel measured farther than it for recede_frames frames takes the new
+    # depth at once (slow adaptation alone needs ~50 frames)
+    def replay(options):
+        scene = Scene(np.random.default_rng(10))
+        fg = Foreground(options, W, H)
+        out = []
+        for i in range(90):
+            m = scene.person(max(i - 30, 0))
+            img, z = scene.frame(i, m)
+            out.append(iou(fg.process(img, z).mask, m))
+            if i == 40:  # ten frames after the person started to move
+                start = scene.person(0)
+                left = cv2.resize(start.view(np.uint8), (fg.pw, fg.ph),
+                                  interpolation=cv2.INTER_AREA) > 0
+                vacated = ~cv2.resize(m.view(np.uint8), (fg.pw, fg.ph),
+                                      interpolation=cv2.INTER_AREA).astype(bool) & left
+                wall = cv2.resize(scene.zbg, (fg.pw, fg.ph), interpolation=cv2.INTER_NEAREST)
+                err = np.abs(fg.background()[1] - wall)[vacated]
+        return out, err
+
+    res, err = replay(ForegroundOptions())
+    assert min(res[70:]) >= 0.9, (min(res[70:]), np.mean(res[70:]))
+    assert np.nanmedian(err) < 0.05
+    res, err = replay(ForegroundOptions(recede_frames=0))
+    assert np.nanmedian(err) > 0.5

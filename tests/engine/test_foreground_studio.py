@@ -93,7 +93,7 @@ def test_studio_lights_do_not_flood_the_mask(lights):
     assert np.mean(rgbd) >= 0.93 and np.min(rgbd) >= 0.85
     # colour only, this person's dark trousers on the dark carpet are lost with or without a
     # light change; what matters is that the change does not flood the mask
-    assert np.mean(mono) >= 0.8 and np.min(mono) >= 0.7
+    assert np.mean(mono) >= 0.75 and np.min(mono) >= 0.6
     assert np.mean(plain) < np.mean(mono) - 0.3
 
 

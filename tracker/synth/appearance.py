@@ -58,7 +58,7 @@ BEIGE_SHIRTS = ("#d8b99a", "#cfae8c", "#e0c4a8")
 PANTS = ("#23262e", "#2f3a52", "#4a4038", "#1a1a1a", "#555a60")
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=1)
 def _faces() -> tuple[tuple[np.ndarray, dict], ...]:
     from ..resources import resource
 
@@ -82,7 +82,20 @@ def _box_mean(img: np.ndarray, boxes) -> np.ndarray:
                            for x0, y0, x1, y1 in boxes]).mean(axis=0)
 
 
+@lru_cache(maxsize=32)
+def _head_texture_cached(tone: str, face_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    out = _head_texture(tone, face_index)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def head_texture(tone: str, face_index: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A head texture recoloured to ``tone``: (linear HxWx3 texture, skin colour, hair colour)."""
+    return _head_texture_cached(tone, int(face_index))
+
+
+def _head_texture(tone: str, face_index: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A head texture recoloured to ``tone``: (linear HxWx3 texture, skin colour, hair colour)."""
     faces = _faces()
     img, meta = faces[face_index % len(faces)]
@@ -106,8 +119,10 @@ def head_texture(tone: str, face_index: int = 0) -> tuple[np.ndarray, np.ndarray
     for sx, sy in meta["border_seeds"]:
         cv2.floodFill(img.copy(), flood, (int(sx), int(sy)), 0, tol, tol,
                       cv2.FLOODFILL_MASK_ONLY | 4 | (1 << 8))
-    bg = cv2.GaussianBlur((flood[1:-1, 1:-1] > 0).astype(np.float32), (0, 0), 1.5)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    hx, hy, hax, hay = meta.get("head", (w / 2, h / 2, w, h))
+    outside = (((xx - hx) / hax) ** 2 + ((yy - hy) / hay) ** 2) > 1.0
+    bg = cv2.GaussianBlur(((flood[1:-1, 1:-1] > 0) | outside).astype(np.float32), (0, 0), 1.5)
     jx, jy, jax, jay = meta["jaw"]
     rj = np.sqrt(((xx - jx) / jax) ** 2 + ((yy - jy) / jay) ** 2)
     below = np.clip((yy - meta["fill_below_row"]) / 10.0, 0, 1)
@@ -139,8 +154,11 @@ class Look:
 
 def sample_look(rng: np.random.Generator, *, beige: bool = False, short_sleeves: bool | None = None,
                 tone: str | None = None) -> Look:
-    tone = tone or str(rng.choice(list(SKIN_TONES)))
-    face, skin, hair_tex = head_texture(tone)
+    faces = _faces()
+    fi = int(rng.integers(len(faces)))
+    allowed = [t for t in faces[fi][1].get("tones", list(SKIN_TONES)) if t in SKIN_TONES]
+    tone = tone or str(rng.choice(allowed))
+    face, skin, hair_tex = head_texture(tone, fi)
     hair = hair_tex * np.float32(rng.uniform(0.75, 1.0))
     if beige:
         shirt = rgb(str(rng.choice(BEIGE_SHIRTS)))

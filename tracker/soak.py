@@ -1,7 +1,8 @@
 """Soak benchmark: many frames through the engine, watching resident memory.
 
 ``python -m tracker.soak --frames 20000`` renders a short synthetic clip once, then plays it in a
-loop (frame index and time keep increasing, as a live source's do) through
+loop (forwards then backwards, so the motion is continuous; frame index and time keep increasing,
+as a live source's do) through
 :class:`tracker.pipeline.Tracker` and samples the process's resident set size (RSS) from
 ``/proc/self/statm``. It reports the RSS slope in MB per 1000 frames, fitted by least squares
 over the samples after a warm-up (caches, the background model and the allocator settle in the
@@ -118,10 +119,13 @@ def render_clip(opts: SoakOptions) -> tuple[list[Frame], object]:
 
 
 def looped(clip: list[Frame], n: int, fps: float = 30.0):
-    """``n`` frames cycling through ``clip`` with increasing index and time (no copies: the
-    clip's read-only arrays are reused)."""
+    """``n`` frames playing ``clip`` forwards then backwards (so the motion never jumps and the
+    tracker keeps tracking instead of re-acquiring at every loop), with increasing index and
+    time; no copies: the clip's read-only arrays are reused."""
+    period = max(2 * len(clip) - 2, 1)
     for i in range(n):
-        f = clip[i % len(clip)]
+        k = i % period
+        f = clip[k if k < len(clip) else period - k]
         yield Frame(index=i, t=i / fps, color=f.color, depth=f.depth, right=f.right)
 
 

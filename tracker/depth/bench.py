@@ -170,6 +170,75 @@ def sweep(repeats: int = 15, n_scenes: int = 2,
     return rows
 
 
+STUDIO_VARIANTS: tuple[tuple[str, dict], ...] = (
+    ("default", {}),
+    ("no refinement", {"refine_window": 0}),
+    ("refinement without the edge rule", {"refine_max_spread": float("inf")}),
+    ("scale 0.5", {"scale": 0.5}),
+    ("scale 0.5, no refinement", {"scale": 0.5, "refine_window": 0}),
+    ("BM block 11, uniqueness 5", {"matcher": "bm", "block_size": 11, "uniqueness_ratio": 5}),
+)
+
+
+def studio_accuracy(scenarios: Sequence[str] = ("calm", "skin"), step: int = 6, seed: int = 0,
+                    variants: Sequence[tuple[str, dict]] = STUDIO_VARIANTS,
+                    face_behind_m: float = 0.08, skin_behind_m: float = 0.025) -> list[dict]:
+    """Depth at the head and hands of the synthetic studio's stereo frames, per variant.
+
+    Error = |median depth over the central half of the true box - (true centre depth - the
+    surface-to-centre offset)|, pooled over the in-view frames ``45, 45 + step, ...``.
+    """
+    from ..evaluation import in_view
+    from ..synth import SyntheticSource
+
+    data = []
+    for name in scenarios:
+        src = SyntheticSource(name, kind="stereo", frames=300, seed=seed)
+        cal = src.calibration
+        for i in range(45, 300, step):
+            f = src.render(i)
+            g = src.ground_truth(i)
+            if in_view(g, (cal.width, cal.height)):
+                data.append((cal, f, g))
+    rows = []
+    for label, kw in variants:
+        opts = replace(StereoOptions(), **kw)
+        stages: dict[int, StereoDepth] = {}
+        errs: dict[str, list[float]] = {"head": [], "hand": []}
+        for cal, f, g in data:
+            st = stages.setdefault(id(cal), StereoDepth(cal, opts))
+            z = st.process(f).depth_m
+            for j, off in (("head", face_behind_m), ("left_hand", skin_behind_m),
+                           ("right_hand", skin_behind_m)):
+                gj = g.joints.get(j)
+                if gj is None or not gj.visible or gj.box is None:
+                    continue
+                x, y, w, h = gj.box
+                cx, cy = x + w / 2, y + h / 2
+                patch = z[int(max(0, cy - h / 4)):int(cy + h / 4) + 1,
+                          int(max(0, cx - w / 4)):int(cx + w / 4) + 1]
+                v = patch[np.isfinite(patch)]
+                e = abs(float(np.median(v)) - (gj.xyz[2] - off)) if v.size else float("nan")
+                errs["head" if j == "head" else "hand"].append(e)
+        h, a = np.array(errs["head"]), np.array(errs["hand"])
+        rows.append({"variant": label, "frames": len(data),
+                     "head_median": float(np.nanmedian(h)), "head_p90": float(np.nanpercentile(h, 90)),
+                     "hand_median": float(np.nanmedian(a)), "hand_p90": float(np.nanpercentile(a, 90)),
+                     "hand_over_4cm": float(np.mean(a > 0.04)),
+                     "hand_no_depth": float(np.mean(np.isnan(a)))})
+    return rows
+
+
+def format_studio(rows: Sequence[dict]) -> str:
+    lines = ["| variant | head median cm | head p90 cm | hands median cm | hands p90 cm | "
+             "hands > 4 cm | hands without depth |", "|" + "---|" * 7]
+    for r in rows:
+        lines.append(f"| {r['variant']} | {100 * r['head_median']:.1f} | {100 * r['head_p90']:.1f} | "
+                     f"{100 * r['hand_median']:.1f} | {100 * r['hand_p90']:.1f} | "
+                     f"{100 * r['hand_over_4cm']:.0f} % | {100 * r['hand_no_depth']:.0f} % |")
+    return "\n".join(lines)
+
+
 def format_rows(rows: Sequence[dict]) -> str:
     head = ("| variant | total ms (median) | best ms | CPU ms | disparity ms | valid | within 5 % | >10 % off | median rel. "
             "error | face valid | hand valid | torso 1.6 m bias | face 1.5 m bias | hand 0.6 m bias | "
@@ -191,12 +260,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m tracker.depth",
                                 description="Stereo depth: time the default, or sweep the options.")
     p.add_argument("--sweep", action="store_true", help="compare the option variants (slow)")
+    p.add_argument("--studio", action="store_true",
+                   help="depth at the synthetic studio's heads and hands, per variant (slow)")
     p.add_argument("--repeats", type=int, default=30)
     a = p.parse_args(argv)
     print(f"CPU: {cpu_description()}; OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads")
+    if a.studio:
+        print(format_studio(studio_accuracy()))
     if a.sweep:
         print(format_rows(sweep(repeats=a.repeats)))
-    else:
+    if not (a.sweep or a.studio):
         ms = bench_stereo(repeats=a.repeats)
         print("stereo depth at 640x480, median ms: "
               + ", ".join(f"{k} {v:.2f}" for k, v in ms.items()))

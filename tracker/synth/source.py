@@ -590,7 +590,14 @@ class SyntheticSource(Source):
 
     # ------------------------------------------------------------------ ground truth
     def _ground_truth(self, i: int, main: Skeleton | None, layer: PersonLayer) -> GroundTruthFrame:
-        if main is None:
+        if main is None or layer.roi is None:
+            return GroundTruthFrame(frame=i, person=False, joints={})
+        # a person entirely outside the image (walking in or out) is not in the frame
+        own = np.zeros(len(layer.prims) + 1, bool)
+        own[:len(layer.prims)] = [p.owner == 0 for p in layer.prims]
+        u0, v0, u1, v1 = layer.roi
+        seen = int(np.count_nonzero(own[layer.pid] & self.views[0].footprint[v0:v1, u0:u1]))
+        if seen < self.o.min_visible_px:
             return GroundTruthFrame(frame=i, person=False, joints={})
         cam = self.views[0].cam
         W, H = self.width, self.height

@@ -200,14 +200,23 @@ class ForegroundResult:
     ready: bool  # the initial learning is complete
     learned_fraction: float  # share of pixels with a background estimate (colour, else depth)
     timings_ms: Mapping[str, float] = field(default_factory=dict)
-    color_small: np.ndarray | None = field(default=None, repr=False)  # processing resolution
+    mask_small: np.ndarray | None = field(default=None, repr=False)  # processing resolution
+    color_small: np.ndarray | None = field(default=None, repr=False)
     depth_small: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.mask.flags.writeable = False
-        for a in (self.color_small, self.depth_small):
+        for a in (self.mask_small, self.color_small, self.depth_small):
             if a is not None:
                 a.flags.writeable = False
+
+    def mask_at(self, width: int, height: int) -> np.ndarray:
+        """The mask at another resolution (e.g. a later stage's working size), resized from the
+        processing-resolution mask (nearest neighbour), which is cheaper than from ``mask``."""
+        src = self.mask if self.mask_small is None else self.mask_small
+        if (src.shape[1], src.shape[0]) == (width, height):
+            return src
+        return _nearest_up(src, (int(width), int(height)))
 
     @cached_property
     def color_mask(self) -> np.ndarray:
@@ -596,7 +605,7 @@ class Foreground:
         times["total"] = (time.perf_counter() - t0) * 1e3
         return ForegroundResult(mask=full_mask, ready=self.ready,
                                 learned_fraction=float(known.mean()), timings_ms=times,
-                                color_small=color_vote, depth_small=depth_vote)
+                                mask_small=mask, color_small=color_vote, depth_small=depth_vote)
 
     # ------------------------------------------------------------------ internals
     def _downsample(self, img: np.ndarray) -> np.ndarray:

@@ -212,6 +212,7 @@ def test_result_is_read_only_and_full_size():
     assert not r.mask.flags.writeable
     assert r.ready and r.learned_fraction == 1.0
     assert not r.mask.any()
+    assert r.mask_at(320, 240).shape == (240, 320) and not r.mask_at(320, 240).flags.writeable
     # blank and all-NaN depth frames do not crash and give no foreground
     r = fg.process(np.zeros((H, W, 3), np.uint8), np.full((H, W), np.nan, np.float32))
     assert not r.mask.any()

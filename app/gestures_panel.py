@@ -50,6 +50,10 @@ _STYLES = {
 }
 
 
+#: shown after the profile line when the profile shown has ``allow_shell = true``
+SHELL_NOTE = " Shell commands ON: this profile may run programs (allow_shell = true)."
+
+
 def user_profiles_dir() -> Path:
     return config_dir() / "profiles"
 
@@ -111,6 +115,8 @@ class GesturesPanel(QtWidgets.QWidget):
         self._timer.timeout.connect(self._poll)
         self._timer.start()
         self._send_options()  # the active profile's options, for the engine's recogniser
+        ch = self.channel
+        self.destroyed.connect(lambda *_: live.channel() is ch and live.disable())
 
     # ------------------------------------------------------------------ set-up
     @staticmethod
@@ -307,6 +313,9 @@ class GesturesPanel(QtWidgets.QWidget):
             spin.setValue(opts.gain(g))
             spin.blockSignals(False)
         self.table.blockSignals(False)
+        # shell actions run programs: say so next to the profile whenever the shown one may
+        base = self.profile_label.text().split(SHELL_NOTE)[0]
+        self.profile_label.setText(base + (SHELL_NOTE if prof.allow_shell else ""))
 
     def _reload(self) -> None:
         self.profiles.poll(force=True)

@@ -51,6 +51,7 @@ class StudioOptions:
 
     exposure_target: float = 0.2  # linear mid-grey the auto exposure aims the room's median at
     shutter: float = 0.5  # exposure time as a share of the frame interval (motion blur)
+    mono_jpeg_quality: tuple[int, int] = (78, 92)  # a webcam's MJPEG quality range (0, 0: none)
     blur_step_px: float = 2.5  # a hand moving more than this during the exposure adds a sub-sample
     max_subsamples: int = 6
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
@@ -268,6 +269,8 @@ class SyntheticSource(Source):
             v.sensor = ColorSensor(self.width, self.height, wb * (1 + 0.02 * k) * exposure, rng_s)
             v.prepare_color()
             v.prepare_shadows(options.shadow_step)
+        lo, hi = options.mono_jpeg_quality
+        self._jpeg_quality = int(camrng.integers(lo, hi + 1)) if hi > 0 else 0
         self.depth_sensor = None
         if kind == "rgbd":
             v = self.views[0]
@@ -439,7 +442,12 @@ class SyntheticSource(Source):
             layers = [self._layer(view, k, sk_at[t]) for t in times]
             if k == 0:
                 gt_layer = layers[times.index(float(i))] if float(i) in times else None
-            images.append(self._capture_color(view, layers, rng, gain, tint, ramp))
+            img = self._capture_color(view, layers, rng, gain, tint, ramp)
+            if self.kind == "mono" and self._jpeg_quality:
+                # a webcam's MJPEG stream: blocky chroma and ringing at edges
+                ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self._jpeg_quality])
+                img = cv2.imdecode(buf, cv2.IMREAD_COLOR) if ok else img
+            images.append(img)
             if k == 0 and self.kind == "rgbd":
                 depth = self._capture_depth(view, layers[len(layers) // 2], rng)
         if gt_layer is None:

@@ -379,6 +379,7 @@ class MainWindow(QtWidgets.QMainWindow):
         w = Worker(spec, options=self.options, source_factory=self._source_factory,
                    engine_factory=self._engine_factory,
                    resolve_spec=lambda: startup_spec(last), stall_timeout=self._stall_timeout,
+                   coalesce=True,
                    **self._gesture_kw)
         w.opened.connect(self._on_opened)
         w.faulted.connect(self._on_fault)

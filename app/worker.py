@@ -255,7 +255,8 @@ class Worker(QtCore.QObject):
                  recorder_factory: Callable[..., Any] | None = None,
                  resolve_spec: Callable[[], str] | None = None,
                  gesture_factory: Callable[[], Any] | None = default_gesture_factory,
-                 stall_timeout: float = 3.0, parent: QtCore.QObject | None = None) -> None:
+                 stall_timeout: float = 3.0, coalesce: bool = False,
+                 parent: QtCore.QObject | None = None) -> None:
         super().__init__(parent)
         self.spec = spec
         self.options = options
@@ -265,6 +266,7 @@ class Worker(QtCore.QObject):
         self._resolve_spec = resolve_spec
         self._gesture_factory = gesture_factory
         self.stall_timeout = stall_timeout
+        self.coalesce = coalesce
         self.latest: Update | None = None
         self.info: SourceOpened | None = None
         self.fault: str | None = None
@@ -279,6 +281,9 @@ class Worker(QtCore.QObject):
         self._last_frame_t = time.monotonic()
         self._reading = False  # the capture thread is inside source.read()
         self._faulted_flag = threading.Event()
+        self._out_lock = threading.Lock()
+        self._out: Update | None = None  # the newest update not yet taken by the GUI thread
+        self._out_queued = False
         self._threads: list[threading.Thread] = []
         self._alive = 0
         self._alive_lock = threading.Lock()
@@ -367,9 +372,30 @@ class Worker(QtCore.QObject):
         self.info = opened
         self.opened.emit(opened)
 
-    def _relay_updated(self, upd: Update) -> None:
-        self.latest = upd
-        self.updated.emit(upd)
+    def _relay_updated(self, upd: Update | None = None) -> None:
+        if upd is None:  # coalesced: take the newest waiting update
+            with self._out_lock:
+                upd, self._out, self._out_queued = self._out, None, False
+        if upd is not None:
+            self.latest = upd
+            self.updated.emit(upd)
+
+    def _publish(self, upd: Update) -> None:
+        """Engine thread: hand ``upd`` to the GUI thread.
+
+        With ``coalesce`` (the window's choice) newest wins here too: at most one queued signal
+        is in flight, and while the GUI thread is busy newer updates replace the waiting one
+        instead of piling up in Qt's event queue. Without it every update is delivered.
+        """
+        if not self.coalesce:
+            self._t_updated.emit(upd)
+            return
+        with self._out_lock:
+            self._out = upd
+            if self._out_queued:
+                return
+            self._out_queued = True
+        self._t_updated.emit(None)
 
     def _relay_faulted(self, reason: str) -> None:
         self.fault = reason
@@ -628,7 +654,7 @@ class Worker(QtCore.QObject):
                     for g in result.gestures:
                         self._t_event.emit(f"frame {g.frame_index}: gesture {g.name} ({g.hand})")
                 fps = rate.tick(t1)
-                self._t_updated.emit(Update(
+                self._publish(Update(
                     frame=item.frame, result=result, engine_fps=fps,
                     latency_ms=(t1 - item.t_captured) * 1000.0, process_ms=(t1 - t0) * 1000.0,
                     dropped=self._frames.dropped, position=item.position,

@@ -69,6 +69,10 @@ class ForegroundOptions:
     #: width the stage works at (the height follows the aspect ratio); >= input width: full size
     processing_width: int = 160
 
+    #: a frame whose every processing pixel is at or below blank_levels[0], or at or above
+    #: blank_levels[1] (8-bit, all channels), is blank: an empty mask and no learning
+    blank_levels: tuple[int, int] = (6, 250)
+
     # depth model
     use_depth: bool = True
     #: depth foreground: nearer than the background by margin_m + margin_rel * background depth
@@ -86,6 +90,9 @@ class ForegroundOptions:
     max_person_distance_m: float = 2.5
     #: share of learning samples with a measurement below which the background counts as a hole
     depth_valid_fraction: float = 0.3
+    #: a frame whose depth map has fewer measured pixels than this share is treated as having
+    #: no depth (a dropped-out or blank depth stream), so colour alone decides
+    min_depth_fraction: float = 0.05
     #: a learned pixel measured farther than its background (by the depth margin) this many
     #: frames in a row takes the new depth and forgets its colour model (0: never)
     recede_frames: int = 3
@@ -150,6 +157,8 @@ class ForegroundOptions:
         need(0.0 < self.learn_min_fraction <= 1.0, "learn_min_fraction must be in (0, 1]")
         need(self.complete_samples >= 1, "complete_samples must be >= 1")
         need(self.processing_width >= 16, "processing_width must be >= 16")
+        need(len(self.blank_levels) == 2 and 0 <= self.blank_levels[0] < self.blank_levels[1]
+             <= 255, "blank_levels must be two 8-bit levels, dark < bright")
         need(self.depth_margin_m >= 0 and self.depth_margin_rel >= 0,
              "depth margins must be >= 0")
         need(self.strong_depth_margin_m >= self.depth_margin_m,
@@ -158,6 +167,7 @@ class ForegroundOptions:
         need(self.max_person_distance_m > 0, "max_person_distance_m must be > 0")
         need(0.0 <= self.depth_valid_fraction <= 1.0, "depth_valid_fraction must be in [0, 1]")
         need(self.recede_frames >= 0, "recede_frames must be >= 0")
+        need(0.0 <= self.min_depth_fraction <= 1.0, "min_depth_fraction must be in [0, 1]")
         need(self.color_k_sigma > 0 and self.intensity_k_sigma > 0, "k_sigma must be > 0")
         need(self.min_sigma_chroma > 0 and self.min_sigma_intensity > 0,
              "minimum sigmas must be > 0")
@@ -516,7 +526,12 @@ class Foreground:
                                  " the depth must be registered to the colour image")
             z = d if small_full else cv2.resize(d, size, interpolation=cv2.INTER_NEAREST)
             z = np.where(z > 0, z, np.nan).astype(np.float32)  # NaN, inf-safe below
-            z[~np.isfinite(z)] = np.nan
+            finite = np.isfinite(z)
+            z[~finite] = np.nan
+            if finite.mean() < o.min_depth_fraction:  # depth dropped out: colour decides
+                z = None
+                use_depth = False
+                use_color = True
         hint = None
         if person_hint is not None:
             ph = np.asarray(person_hint)
@@ -525,6 +540,16 @@ class Foreground:
             hu = ph.astype(np.uint8)
             hint = (hu if small_full else cv2.resize(hu, size, interpolation=cv2.INTER_AREA)) > 0
         times["resize"] = (time.perf_counter() - t0) * 1e3
+        lo, hi = o.blank_levels
+        if float(x.max()) <= lo or float(x.min()) >= hi:
+            # a black or saturated frame (lens covered, camera failing): nothing to see, and
+            # nothing to learn from
+            empty = np.zeros((self.ph, self.pw), bool)
+            times["total"] = (time.perf_counter() - t0) * 1e3
+            return ForegroundResult(mask=np.zeros((H, W), bool), ready=self.ready,
+                                    learned_fraction=float(self._c_model.mean()),
+                                    timings_ms=times, mask_small=empty, color_small=empty,
+                                    depth_small=empty if use_depth else None)
 
         # ---------------- colour
         t1 = time.perf_counter()

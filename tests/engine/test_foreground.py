@@ -213,8 +213,12 @@ def test_result_is_read_only_and_full_size():
     assert r.ready and r.learned_fraction == 1.0
     assert not r.mask.any()
     assert r.mask_at(320, 240).shape == (240, 320) and not r.mask_at(320, 240).flags.writeable
-    # blank and all-NaN depth frames do not crash and give no foreground
-    r = fg.process(np.zeros((H, W, 3), np.uint8), np.full((H, W), np.nan, np.float32))
+    # black and saturated frames (with all-NaN depth, or none) give no foreground and do not
+    # disturb the model
+    for level, depth in ((0, np.full((H, W), np.nan, np.float32)), (255, None)):
+        r = fg.process(np.full((H, W, 3), level, np.uint8), depth)
+        assert not r.mask.any() and not r.color_mask.any()
+    r = fg.process(np.full((H, W, 3), 90, np.uint8), np.full((H, W), 2.0, np.float32))
     assert not r.mask.any()
 
 
@@ -320,12 +324,13 @@ def test_missing_depth_frames_fall_back_to_colour():
     scene = Scene(np.random.default_rng(9))
     fg = Foreground(ForegroundOptions(), W, H)
     run(fg, scene, range(0, 40), present_from=30)
-    for i in range(40, 50):  # depth drops out for a while, then comes back
+    blank = np.full((H, W), np.nan, np.float32)
+    for i in range(40, 56):  # depth drops out (missing, then all NaN), then comes back
         m = scene.person(i)
         img, z = scene.frame(i, m)
-        r = fg.process(img, None if i < 45 else z)
+        r = fg.process(img, None if i < 45 else blank if i < 50 else z)
         assert iou(r.mask, m) >= 0.85, i
-        assert (r.depth_mask is None) == (i < 45)
+        assert (r.depth_mask is None) == (i < 50)
 
 
 def test_person_present_from_frame_zero_without_any_hint_rgbd():

@@ -182,7 +182,8 @@ class SceneView:
         raise NotImplementedError
 
     def export(self, folder: str | Path) -> list[Path]:
-        """Write the current avatar (``avatar.ply``, ``avatar.obj``) and ``cloud.ply``."""
+        """Write the current avatar (``avatar.ply``, ``avatar.obj``) and ``cloud.ply``
+        (each when there is something to write); InputError when there is nothing."""
         raise NotImplementedError
 
 
@@ -235,14 +236,22 @@ class _SceneState:
         cloud = o3d.geometry.PointCloud()
         cloud.points = o3d.utility.Vector3dVector(self.cloud_xyz.astype(np.float64))
         cloud.colors = o3d.utility.Vector3dVector(self.cloud_rgba[:, :3].astype(np.float64))
-        paths = [folder / "avatar.ply", folder / "avatar.obj", folder / "cloud.ply"]
-        ok = [o3d.io.write_triangle_mesh(str(paths[0]), avatar),
-              o3d.io.write_triangle_mesh(str(paths[1]), avatar),
-              o3d.io.write_point_cloud(str(paths[2]), cloud)]
-        if not all(ok):
-            from tracker.errors import InputError
+        jobs = []
+        if len(avatar.triangles):
+            jobs += [(folder / "avatar.ply", o3d.io.write_triangle_mesh, avatar),
+                     (folder / "avatar.obj", o3d.io.write_triangle_mesh, avatar)]
+        if len(cloud.points):
+            jobs.append((folder / "cloud.ply", o3d.io.write_point_cloud, cloud))
+        from tracker.errors import InputError
 
-            raise InputError(f"{folder}: could not write the 3D export (is the folder writable?)")
+        if not jobs:
+            raise InputError("nothing to export yet: no body has been tracked in 3D")
+        paths = []
+        for path, write, geometry in jobs:
+            if not write(str(path), geometry):
+                raise InputError(f"{path}: could not write the 3D export "
+                                 "(is the folder writable?)")
+            paths.append(path)
         return paths
 
 

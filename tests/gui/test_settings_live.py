@@ -60,6 +60,13 @@ def test_a_settings_change_reaches_the_running_engine(make_window, qtbot, user_d
 
     saved = json.loads((user_dirs[0] / "gui.json").read_text())
     assert saved["options"]["hand"]["n_particles"] == n0 + 37
+    # the next run starts the engine with them
+    SpyTracker.made = []
+    w2 = make_window("fake:cam", source_factory=lambda s: ScriptedSource(s),
+                     engine_factory=lambda c, o: SpyTracker(c, o))
+    assert w2.settings_panel.editors[("hand", "n_particles")].value() == n0 + 37
+    qtbot.waitUntil(lambda: bool(SpyTracker.made), timeout=5000)
+    assert SpyTracker.made[0].tracker.options.hand.n_particles == n0 + 37
 
 
 def test_an_invalid_value_is_refused_and_never_sent(qtbot):

@@ -225,3 +225,22 @@ def test_the_calibration_wizard_opens_from_the_tools_menu(make_window, qtbot):
     n = w.display_frames
     qtbot.waitUntil(lambda: w.display_frames > n + 2, timeout=5000)  # tracking goes on
     wiz.close()
+
+
+def test_without_opengl_the_3d_pane_says_why_and_export_still_works(qtbot, monkeypatch, tmp_path):
+    from PySide6 import QtGui
+
+    from app.scene import NullSceneView, make_scene_view
+    from tracker.types import JointEstimate, Status, TrackResult
+
+    monkeypatch.setattr(QtGui.QGuiApplication, "platformName", staticmethod(lambda: "offscreen"))
+    view = make_scene_view()
+    assert isinstance(view, NullSceneView) and "offscreen" in view.widget.text()
+    qtbot.addWidget(view.widget)
+    joints = {n: JointEstimate(uv=(0.0, 0.0), xyz=tuple(p), confidence=1.0)
+              for n, p in truth(0).items()}
+    view.update_scene(TrackResult(0, 0.0, Status.TRACKING, joints), None, None)
+    assert view.part_transforms()["head"] is not None
+    paths = view.export(tmp_path)
+    assert [p.name for p in paths] == ["avatar.ply", "avatar.obj"]  # no depth: no cloud
+    assert all(p.is_file() and p.stat().st_size > 0 for p in paths)

@@ -225,9 +225,17 @@ class MainWindow(QtWidgets.QMainWindow):
         tb.addWidget(self.record_label)
         tb.addSeparator()
         self.act_relearn = tb.addAction("Relearn background", self.relearn_background)
+        self.act_relearn.setToolTip("Step out of view, then press: the engine learns the empty "
+                                    "room again")
         self.act_reset = tb.addAction("Reset tracker", self.reset_tracker)
+        self.act_reset.setToolTip("Forget the person and look for them again")
+        self.act_play.setToolTip("Play (recordings, videos, synthetic scenes)")
+        self.act_pause.setToolTip("Pause")
+        self.act_step.setToolTip("One frame forward (pauses)")
+        self.seek_slider.setToolTip("Seek (recordings and scenes)")
         self.mirror_box = QtWidgets.QCheckBox("Mirror")
         self.mirror_box.setChecked(mirror)
+        self.mirror_box.setToolTip("Show the images as a mirror, as people expect of a self-view")
         self.mirror_box.toggled.connect(self.set_mirror)
         tb.addWidget(self.mirror_box)
         tb.addSeparator()
@@ -407,6 +415,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._opened = opened
         info = opened.info
         self.source_label.setText(f"{info.spec} — {info.description}")
+        self.setWindowTitle(f"bodydesk — {info.spec}")
         self._select_spec(info.spec)
         self.store.set("last_source", info.spec)
         if not info.spec.startswith("synthetic:") and not info.live:

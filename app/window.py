@@ -401,7 +401,8 @@ class MainWindow(QtWidgets.QMainWindow):
         w.start()
 
     def _retire(self, w: Worker) -> None:
-        for sig in (w.opened, w.faulted, w.event, w.recording):
+        # its event lines still reach the log (e.g. "recording closed: N frames")
+        for sig in (w.opened, w.faulted, w.ended, w.recording):
             try:
                 sig.disconnect()
             except (RuntimeError, TypeError):

@@ -1,7 +1,9 @@
 """Render speed of the synthetic studio: ``python -m tracker.synth.bench [SCENARIO ...]``.
 
-Prints frames per second (wall clock and CPU time of this process) per scenario and camera
-kind, rendering frames in order as a source's ``read`` does.
+Prints frames per second (wall clock, and CPU time of this process) per scenario and camera
+kind, rendering frames in order as a source's ``read`` does. OpenCV runs on one thread
+(``--threads`` to change), so the CPU figure is what one free core would deliver; on a busy
+machine the wall-clock figure is lower.
 """
 
 from __future__ import annotations
@@ -34,7 +36,11 @@ def main(argv=None) -> int:
     p.add_argument("--frames", type=int, default=60)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--size", default="640x480")
+    p.add_argument("--threads", type=int, default=1, help="OpenCV threads (default 1)")
     args = p.parse_args(argv)
+    import cv2
+
+    cv2.setNumThreads(args.threads)
     w, h = (int(x) for x in args.size.lower().split("x"))
     print(f"{'scenario':<10} {'kind':<7} {'setup s':>8} {'fps wall':>9} {'fps cpu':>8}")
     for s in args.scenarios:

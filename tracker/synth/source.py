@@ -57,8 +57,8 @@ class StudioOptions:
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
     head_row_offset: float = 0.23  # the camera aims the head this share of the height above centre
     shadow_strength: float = 0.8  # share of the direct light the people's shadows take away
-    shadow_step: int = 6  # pixels between the shadow rays (then interpolated and blurred)
-    shadow_blur: float = 3.5  # penumbra, pixels
+    shadow_step: int = 8  # pixels between the shadow rays (then interpolated and blurred)
+    shadow_blur: float = 4.0  # penumbra, pixels
     depth_scale: float = 0.001
 
     def __post_init__(self) -> None:
@@ -289,6 +289,7 @@ class SyntheticSource(Source):
                                frames=None if self.loop else self.n, fps=FPS)
         self._index = 0
         self._gt_cache: dict[int, GroundTruthFrame] = {}
+        self._skel_cache: dict[float, tuple] = {}
         self._t0: float | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -350,6 +351,15 @@ class SyntheticSource(Source):
 
     # ------------------------------------------------------------------ people
     def _skeletons(self, f: float) -> tuple[Skeleton | None, Skeleton | None]:
+        key = float(f)
+        hit = self._skel_cache.get(key)
+        if hit is None:
+            hit = self._skel_cache[key] = self._pose(key)
+            if len(self._skel_cache) > 8:
+                self._skel_cache.pop(next(iter(self._skel_cache)))
+        return hit
+
+    def _pose(self, f: float) -> tuple[Skeleton | None, Skeleton | None]:
         p = _interp(self.plan.main, f)
         main = None
         if p["present"] > 0.5:
@@ -376,16 +386,16 @@ class SyntheticSource(Source):
         if main is None or self.o.shutter <= 0:
             return [float(i)]
         half = 0.5 * self.o.shutter
-        a, _ = self._skeletons(i - half)
-        b, _ = self._skeletons(i + half)
+        # image motion during the exposure, from the neighbouring frames (cached skeletons)
+        a, _ = self._skeletons(float(max(i - 1, 0)))
+        b, _ = self._skeletons(float(min(i + 1, self.n - 1)))
         if a is None or b is None:
             return [float(i)]
         cam = self.views[0].cam
-        disp = 0.0
-        for name in ("left_hand", "right_hand", "head"):
-            ua = cam.project(a.joints[name][None])[0]
-            ub = cam.project(b.joints[name][None])[0]
-            disp = max(disp, float(np.hypot(*(ua - ub))))
+        names = ("left_hand", "right_hand", "head")
+        ua = cam.project(np.array([a.joints[k] for k in names]))
+        ub = cam.project(np.array([b.joints[k] for k in names]))
+        disp = float(np.max(np.hypot(*(ua - ub).T))) * self.o.shutter / 2.0
         n = int(np.clip(math.ceil(disp / self.o.blur_step_px), 1, self.o.max_subsamples))
         if n == 1:
             return [float(i)]

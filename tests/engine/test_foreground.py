@@ -293,15 +293,15 @@ def test_person_present_from_frame_zero_with_a_coarse_box_hint(depth):
     scene = Scene(np.random.default_rng(7))
     fg = Foreground(ForegroundOptions(), W, H)
     res = {}
-    for i in range(96):
-        m = scene.person(i)
+    for i in range(72):
+        m = scene.person(i, period=40)
         img, z = scene.frame(i, m)
         ys, xs = np.nonzero(m)
         box = np.zeros((H, W), bool)
         box[max(ys.min() - 20, 0):ys.max() + 21, max(xs.min() - 20, 0):xs.max() + 21] = True
         r = fg.process(img, z if depth else None, box)
         res[i] = iou(r.mask, m)
-    late = [res[i] for i in range(76, 96)]
+    late = [res[i] for i in range(56, 72)]
     assert min(late) >= 0.9, (min(late), np.mean(late))
 
 

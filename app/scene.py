@@ -184,7 +184,11 @@ class SceneView:
     def export(self, folder: str | Path) -> list[Path]:
         """Write the current avatar (``avatar.ply``, ``avatar.obj``) and ``cloud.ply``
         (each when there is something to write); InputError when there is nothing."""
-        raise NotImplementedError
+        return self.snapshot().export(folder)
+
+    def snapshot(self):
+        """The current geometry, copied: ``snapshot().export(folder)`` may run on any thread."""
+        return self._state.snapshot()
 
 
 def _template_meshes():
@@ -217,6 +221,14 @@ class _SceneState:
         self.transforms = avatar_transforms(result.joints)
         if color_bgr is not None and calibration is not None:
             self.cloud_xyz, self.cloud_rgba = person_cloud(result, color_bgr, calibration)
+
+    def snapshot(self) -> "_SceneState":
+        """A copy of the current geometry (for writing it on another thread)."""
+        snap = _SceneState.__new__(_SceneState)
+        snap.templates = self.templates  # never modified
+        snap.transforms = {k: (None if v is None else v.copy()) for k, v in self.transforms.items()}
+        snap.cloud_xyz, snap.cloud_rgba = self.cloud_xyz.copy(), self.cloud_rgba.copy()
+        return snap
 
     def export(self, folder: str | Path) -> list[Path]:
         import open3d as o3d
@@ -271,9 +283,6 @@ class NullSceneView(SceneView):
 
     def part_transforms(self):
         return dict(self._state.transforms)
-
-    def export(self, folder):
-        return self._state.export(folder)
 
 
 def _gl_window_class():
@@ -424,9 +433,6 @@ class GLSceneView(SceneView):
 
     def part_transforms(self):
         return dict(self._state.transforms)
-
-    def export(self, folder):
-        return self._state.export(folder)
 
 
 def enable_shared_gl_contexts() -> None:

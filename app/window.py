@@ -110,6 +110,8 @@ class _CameraLister(QtCore.QObject):
 class MainWindow(QtWidgets.QMainWindow):
     """bodydesk's application window. It shows what the worker's engine returns."""
 
+    _t_exported = QtCore.Signal(object)  # from the export thread
+
     def __init__(self, spec: str | None = None, *, store: SettingsStore | None = None,
                  source_factory: Callable | None = None, engine_factory: Callable | None = None,
                  options: Any = None, display_hz: float | None = None,
@@ -137,6 +139,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.display_frames = 0
         self._recording_path: Path | None = None
         self._seeking = False
+        self._export_threads: list[threading.Thread] = []
+        self._t_exported.connect(self._relay_exported, QtCore.Qt.ConnectionType.QueuedConnection)
         self._build_ui()
         self._restore_layout()
         self._timer = QtCore.QTimer(self)
@@ -521,24 +525,54 @@ class MainWindow(QtWidgets.QMainWindow):
         folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Export the avatar and point cloud",
                                                             str(Path.home()))
         if folder:
-            self.export_3d(Path(folder))
+            self.export_3d(Path(folder), wait=False)
 
-    def export_3d(self, folder: Path) -> list[Path]:
+    def export_3d(self, folder: Path, wait: bool = True,
+                  then: Callable[[list[Path]], None] | None = None) -> list[Path]:
+        """Export the current avatar and point cloud to ``folder``.
+
+        With ``wait=False`` (the buttons) the geometry is copied here and written on a thread,
+        so the GUI never waits for the disk; ``then(paths)`` runs on the GUI thread afterwards.
+        """
+        snap = self.scene.snapshot()
+        if wait:
+            paths = self._write_export(snap, folder)
+            self._export_done(paths, folder, then)
+            return paths
+        t = threading.Thread(target=lambda: self._t_exported.emit(
+            (self._write_export(snap, folder), folder, then)), name="bodydesk-export", daemon=True)
+        self._export_threads = [x for x in self._export_threads if x.is_alive()] + [t]
+        t.start()
+        return []
+
+    def _write_export(self, snap, folder: Path) -> list[Path] | str:
         try:
-            paths = self.scene.export(folder)
-        except Exception as exc:  # noqa: BLE001
+            return snap.export(folder)
+        except Exception as exc:  # noqa: BLE001 - reported in the event log
             log.exception("export")
-            self.log_event(f"export failed: {getattr(exc, 'message', exc)}")
-            return []
+            return f"export failed: {getattr(exc, 'message', exc)}"
+
+    def _relay_exported(self, payload) -> None:
+        self._export_done(*payload)
+
+    def _export_done(self, paths, folder: Path, then) -> None:
+        if isinstance(paths, str):
+            self.log_event(paths)
+            return
         self.log_event(f"exported {', '.join(p.name for p in paths)} to {folder}")
-        return paths
+        if then is not None:
+            then(paths)
 
     def open_viewer(self) -> None:
         folder = Path(QtCore.QStandardPaths.writableLocation(
             QtCore.QStandardPaths.StandardLocation.TempLocation)) / "bodydesk-export"
-        paths = self.export_3d(folder)
-        if paths:
-            self._viewer = open_in_open3d_viewer([p for p in paths if p.suffix == ".ply"])
+
+        def show(paths: list[Path]) -> None:
+            plys = [p for p in paths if p.suffix == ".ply"]
+            if plys:
+                self._viewer = open_in_open3d_viewer(plys)
+
+        self.export_3d(folder, wait=False, then=show)
 
     def open_calibration_wizard(self) -> None:
         """The stereo rig calibration wizard, in its own window, on the current source."""
@@ -669,6 +703,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._retiring = []
         if self._lister.thread is not None:
             self._lister.thread.join(timeout)
+        for t in self._export_threads:
+            t.join(timeout)
         return ok
 
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name

@@ -46,7 +46,7 @@ def test_ui_actions_return_within_50_ms_while_tracking(make_window, qtbot, tmp_p
         "pause": w.pause, "play": w.play, "reset": w.reset_tracker,
         "relearn": w.relearn_background, "mirror": lambda: w.mirror_box.toggle(),
         "record": lambda: w.start_recording(tmp_path / "r"), "stop record": w.stop_recording,
-        "export 3D": lambda: w.export_3d(tmp_path / "export"),
+        "export 3D": lambda: w.export_3d(tmp_path / "export", wait=False),
         "switch source": lambda: w.switch_source("fake:b"), "retry": w.retry,
     }
     slow = {}
@@ -58,6 +58,7 @@ def test_ui_actions_return_within_50_ms_while_tracking(make_window, qtbot, tmp_p
             slow[name] = dt
         qtbot.wait(50)
     assert not slow, f"actions over 50 ms: {slow}"
+    qtbot.waitUntil(lambda: "exported avatar.ply" in w.event_log.toPlainText(), timeout=5000)
     # the event loop keeps turning while frames flow: repaint intervals stay short
     n = w.display_frames
     qtbot.waitUntil(lambda: w.display_frames > n + 5, timeout=5000)

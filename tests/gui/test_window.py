@@ -198,8 +198,9 @@ def test_open_in_viewer_exports_and_starts_open3d_separately(make_window, qtbot,
     monkeypatch.setattr(subprocess, "Popen", FakePopen)
     w = make_window("fake:scene", source_factory=scripted(), engine_factory=standin())
     wait_frames(qtbot, w, 3)
-    w.open_viewer()
-    assert launched and "open3d" in launched[0][2]
+    w.open_viewer()  # exports on a thread, then launches the viewer
+    qtbot.waitUntil(lambda: bool(launched), timeout=5000)
+    assert "open3d" in launched[0][2]
     from pathlib import Path
 
     files = [Path(a) for a in launched[0][3:]]

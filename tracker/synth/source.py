@@ -239,7 +239,7 @@ class SyntheticSource(Source):
         self.other_dims = BodyDims.sample(world)
         self.other_look: Look = sample_look(world)
         self.room = build_room(world, cam_h, skin=self.look.skin if skin_scn else None)
-        near, far = (1.2, 2.0) if scenario not in ("sign", "gestures") else (1.3, 1.9)
+        near, far = {"calm": (1.2, 2.0), "sign": (1.3, 1.9), "gestures": (1.3, 1.9)}.get(scenario, (1.2, 2.5))
         person_z = float(world.uniform(near, far))
         person_z = min(person_z, self.room.back_z - 0.9)
         # aim the camera so that the head sits about a quarter down the image (a desk camera

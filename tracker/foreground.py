@@ -460,6 +460,7 @@ class Foreground:
         self._z_cnt = np.zeros(shp, np.float32)  # ... with a measurement
         self._z_sum = np.zeros(shp, np.float32)
         self._z_known = np.zeros(shp, bool)
+        self._z_complete = False  # every pixel's depth background is learned
         self._z_hole = np.zeros(shp, bool)  # background seen but (almost) never measured
         self._z_mean = np.full(shp, np.nan, np.float32)
         self._z_fill: np.ndarray | None = None  # interpolated background, refreshed on change
@@ -710,6 +711,9 @@ class Foreground:
         sample they have a provisional Gaussian from the sums; with enough samples the model
         becomes final and from then on adapts (``eligible``)."""
         o = self.options
+        if not learning and self._c_known.all():  # every pixel learned: adapt only
+            self._adapt_color(x, feat, eligible)
+            return
         acc = complete & ~self._c_known
         if acc.any():
             a3 = acc.astype(np.float32)[..., None]
@@ -731,8 +735,13 @@ class Foreground:
             self._c_known |= newly
             self._reset_color_sums(newly)
         self._c_model = self._c_known | (self._c_cnt >= 1)
-        ad = eligible & self._c_known & ~newly
-        if not learning and o.adapt_rate > 0 and ad.any():
+        if not learning:
+            self._adapt_color(x, feat, eligible & ~newly)
+
+    def _adapt_color(self, x: np.ndarray, feat: np.ndarray, eligible: np.ndarray) -> None:
+        o = self.options
+        ad = eligible & self._c_known
+        if o.adapt_rate > 0 and ad.any():
             m8 = ad.view(np.uint8)
             d = feat - self._c_mean
             cv2.accumulateWeighted(d * d, self._c_var, o.adapt_rate, m8)
@@ -746,6 +755,9 @@ class Foreground:
         background depth is interpolated from the surroundings)."""
         o = self.options
         valid = np.isfinite(z)
+        if not learning and self._z_complete:  # every pixel learned: adapt and recede only
+            self._adapt_depth(z, valid, eligible)
+            return
         acc = complete & ~self._z_known
         if acc.any():
             self._z_obs += acc
@@ -772,15 +784,21 @@ class Foreground:
             self._z_obs[newly] = 0
             self._z_cnt[newly] = 0
             self._z_sum[newly] = 0
-            ad = eligible & self._z_known & valid & ~newly
-            if not learning and o.depth_adapt_rate > 0 and ad.any():
-                # OpenCV blends NaN sources even outside the mask: pass zeros there
-                cv2.accumulateWeighted(np.where(valid, z, np.float32(0)), self._z_mean,
-                                       o.depth_adapt_rate, ad.view(np.uint8))
-            if not learning and o.recede_frames > 0:
-                self._recede_background(z, valid)
+            if not learning:
+                self._adapt_depth(z, valid, eligible & ~newly)
+            self._z_complete = bool(self._z_known.all())
         if not np.array_equal(before, np.isfinite(self._z_mean)):
             self._z_fill_dirty = True
+
+    def _adapt_depth(self, z: np.ndarray, valid: np.ndarray, eligible: np.ndarray) -> None:
+        o = self.options
+        ad = eligible & self._z_known & valid
+        if o.depth_adapt_rate > 0 and ad.any():
+            # OpenCV blends NaN sources even outside the mask: pass zeros there
+            cv2.accumulateWeighted(np.where(valid, z, np.float32(0)), self._z_mean,
+                                   o.depth_adapt_rate, ad.view(np.uint8))
+        if o.recede_frames > 0:
+            self._recede_background(z, valid)
 
     def _recede_background(self, z: np.ndarray, valid: np.ndarray) -> None:
         """Nothing stands behind the background: a learned pixel measured farther than its

@@ -129,7 +129,8 @@ def _run(args) -> int:
     if args.serve:
         from ..gestures.server import DEFAULT_PORT, EventServer, load_or_create_token, token_path
 
-        server = EventServer(load_or_create_token(), port=args.port or DEFAULT_PORT).start()
+        server = EventServer(load_or_create_token(),
+                             port=DEFAULT_PORT if args.port is None else args.port).start()
         print(f"bodydesk: event stream on {server.url} (token in {token_path()} or "
               "$BODYDESK_SERVER_TOKEN)", file=sys.stderr)
     try:

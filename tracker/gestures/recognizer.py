@@ -323,7 +323,7 @@ class GestureRecognizer:
         if torso is not None:  # an unsure torso leaves the engagement as it is
             self._update_engagement(s, torso, candidates)
         if self._engage_hand is not None:
-            candidates.append((self._event(s, "engage", self._engage_hand, 1.0), True))
+            candidates.append((self._event(s, "engage", self._engage_hand, 1.5), True))
         candidates += [(e, False) for e in self._update_pointer(s)]
 
         out = []

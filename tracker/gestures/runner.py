@@ -123,13 +123,15 @@ class GestureSession:
                         "reason": self.recognizer.engagement.reason})
         if self.publish is not None and self.publish_pose:
             self.publish(result.frame_json())
-        done = self.dispatcher.handle(events)
-        for p in done:
+        done: list[Performed] = []
+        for e in events:
             self.events += 1
-            self._emit(p.event.to_json())
-            if self.out is not None:  # what the action did: for the log, not the stream
-                self.out.write(json.dumps(p.to_json(), separators=(",", ":")) + "\n")
-                self.out.flush()
+            self._emit(e.to_json())
+            for p in self.dispatcher.handle([e]):
+                done.append(p)
+                if self.out is not None:  # what the action did: for the log, not the stream
+                    self.out.write(json.dumps(p.to_json(), separators=(",", ":")) + "\n")
+                    self.out.flush()
         self.dispatcher.follow_pointer(self.recognizer.pointer)
         return done
 

@@ -19,7 +19,13 @@ up by morphology. This module does that and adds what a desk user needs:
   background estimate yet are completed from the frames in which they are seen as background (the
   person moved); until then the depth background there is interpolated from the surrounding known
   background (push-pull fill) and the colour test abstains (RGB-D: depth decides; colour only:
-  such a pixel is foreground iff it is inside the hint).
+  such a pixel is foreground iff it is inside the hint). Without any hint, a person learned into
+  the background is recovered as they move: nothing stands behind the background, so a pixel
+  measured farther than it for ``recede_frames`` frames takes the new depth.
+- **Bad input.** Blank (black or saturated) frames give an empty mask and are not learned; a
+  depth map with almost no measurements counts as no depth.
+
+docs/foreground.md has the rules in one table, the hint contract and the measured IoU.
 
 Everything runs at a reduced processing resolution (``processing_width``) in float32 with OpenCV
 primitives; the masks are upsampled to the input resolution at the end. ``python -m

@@ -28,6 +28,8 @@ log = logging.getLogger("bodydesk.gui")
 DEFAULT_SCENARIO = "calm"
 #: The panes repaint at the screen's refresh rate, at most this often (Hz).
 MAX_DISPLAY_HZ = 60.0
+#: A retired worker's source hanging in read() this long (s) is closed for it.
+STUCK_READ_S = 1.0
 #: How often the plots are redrawn (Hz); panes follow the display timer.
 PLOT_HZ = 10.0
 #: The window's size on first start (pixels), if the screen is large enough.
@@ -415,6 +417,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._retiring.append(w)
 
     def _reap_retired(self) -> None:
+        """Forget retired workers that finished; unstick one whose source hangs in read()."""
+        for w in self._retiring:
+            w.unstick(STUCK_READ_S)
         self._retiring = [w for w in self._retiring if w.running]
 
     def _on_opened(self, opened: SourceOpened) -> None:

@@ -280,6 +280,7 @@ class Worker(QtCore.QObject):
         self._calibration: Calibration | None = None
         self._last_frame_t = time.monotonic()
         self._reading = False  # the capture thread is inside source.read()
+        self._read_since = time.monotonic()
         self._faulted_flag = threading.Event()
         self._out_lock = threading.Lock()
         self._out: Update | None = None  # the newest update not yet taken by the GUI thread
@@ -322,15 +323,24 @@ class Worker(QtCore.QObject):
         grace_end = time.monotonic() + min(stuck_grace, timeout)
         for t in self._threads:
             t.join(max(0.0, grace_end - time.monotonic()))
-        if self.running and self._reading and self._source is not None:
-            log.warning("source %s did not return from read(); closing it", self.spec)
-            try:
-                self._source.close()
-            except Exception:  # noqa: BLE001 - the source is broken already
-                log.exception("closing a stuck source")
+        self.unstick(stuck_grace)
         for t in self._threads:
             t.join(max(0.0, deadline - time.monotonic()))
         return not self.running
+
+    def unstick(self, min_stuck: float = 1.0) -> bool:
+        """After :meth:`request_stop`: close the source when ``read`` has hung for ``min_stuck``
+        seconds (closing a device mid-read is a last resort); True when it did."""
+        if not (self._stop.is_set() and self.running and self._reading
+                and self._source is not None
+                and time.monotonic() - self._read_since >= min_stuck):
+            return False
+        log.warning("source %s did not return from read(); closing it", self.spec)
+        try:
+            self._source.close()
+        except Exception:  # noqa: BLE001 - the source is broken already
+            log.exception("closing a stuck source")
+        return True
 
     def stop(self, timeout: float = 5.0) -> bool:
         self.request_stop()
@@ -497,6 +507,7 @@ class Worker(QtCore.QObject):
                 if paused and steps == 0:
                     continue
                 # one frame
+                self._read_since = time.monotonic()
                 self._reading = True
                 try:
                     frame = source.read()

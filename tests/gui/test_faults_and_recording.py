@@ -41,8 +41,11 @@ def test_a_failing_source_shows_the_banner_with_the_reason(make_window, qtbot, u
     drawn = w.display_frames
     qtbot.wait(100)
     assert w.isVisible()
+    old = w.worker
     w.banner.retry_button.click()
     assert not banner_up(w)
+    # the retired worker finishes by itself (a stalled source is closed for it)
+    qtbot.waitUntil(lambda: not old.running, timeout=5000)
     qtbot.waitUntil(lambda: w.display_frames > drawn, timeout=5000)  # frames flow again
     qtbot.waitUntil(lambda: banner_up(w), timeout=8000)  # and the fault comes back
 

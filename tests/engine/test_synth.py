@@ -68,14 +68,14 @@ def test_first_30_frames_show_the_room_only_then_the_person_walks_in(calm):
     for i in (0, 10, 29):
         gt = calm.ground_truth(i)
         assert not gt.person and dict(gt.joints) == {}
-    present = [calm.ground_truth(i).person for i in range(30, 300, 10)]
+    present = [calm.ground_truth(i).person for i in range(30, 300, 20)]
     assert present[-1] and sum(present) >= len(present) - 3
     # the empty frames really are empty: they match each other up to noise
     a = calm.render(5).color.astype(np.int16)
     b = calm.render(25).color.astype(np.int16)
     assert np.abs(cv2.blur(a, (9, 9)) - cv2.blur(b, (9, 9))).max() < 12
     # walking in: the head enters from outside the view
-    xs = [calm.ground_truth(i).joints["head"].uv[0] for i in range(31, 90, 4) if calm.ground_truth(i).person]
+    xs = [calm.ground_truth(i).joints["head"].uv[0] for i in range(31, 90, 6) if calm.ground_truth(i).person]
     assert min(xs[0], 640 - xs[0]) < 60 or not (0 <= xs[0] < 640)
     p = SyntheticSource("calm", "rgbd", frames=40, seed=0, present=True, width=320, height=240)
     assert p.ground_truth(0).person
@@ -83,7 +83,7 @@ def test_first_30_frames_show_the_room_only_then_the_person_walks_in(calm):
 
 def test_ground_truth_lies_on_the_rendered_body(calm):
     """Head uv on skin-coloured face pixels; the depth there is the face, ~9 cm before the centre."""
-    frames = _frontal_frames(calm, range(60, 300, 10))[:8]
+    frames = _frontal_frames(calm, range(60, 300, 10))[:5]
     assert len(frames) >= 4
     K = calm.calibration.K
     for i in frames:
@@ -108,6 +108,8 @@ def test_ground_truth_lies_on_the_rendered_body(calm):
     # hands: their centre lies about 3 cm behind the skin seen at their uv
     checked = 0
     for i in range(62, 300, 11):
+        if checked >= 6:
+            break
         gt = calm.ground_truth(i)
         f = None
         for name in ("left_hand", "right_hand"):

@@ -145,19 +145,27 @@ def evaluate_scenario(scenario: str, kind: str = "rgbd", frames: int = 300, seed
                       save: str | os.PathLike | None = None) -> EvalReport:
     """Render a synthetic scenario, run the baseline on it and score it.
 
-    ``save``: a .jsonl path for the baseline's output (the output contract).
+    ``save``: a .jsonl path for the baseline's output (the output contract); the ground truth
+    and the gesture labels go beside it (``.groundtruth.jsonl``, ``.gestures.json``).
     """
     from .synth import SyntheticSource
 
     src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
     try:
         results = run_on_source(src, frames, options)
-        if save is not None:
-            with open(save, "w", encoding="utf-8") as fh:
-                for r in results:
-                    fh.write(json.dumps(r.frame_json(), separators=(",", ":")) + "\n")
         gt = [src.ground_truth(i) for i in range(len(results))]
         labels = src.gestures()
+        if save is not None:  # the predictions, and the truth they were scored against
+            base = os.fspath(save).removesuffix(".jsonl")
+            with open(base + ".jsonl", "w", encoding="utf-8") as fh:
+                for r in results:
+                    fh.write(json.dumps(r.frame_json(), separators=(",", ":")) + "\n")
+            with open(base + ".groundtruth.jsonl", "w", encoding="utf-8") as fh:
+                for g in gt:
+                    fh.write(json.dumps(g.to_json(), separators=(",", ":")) + "\n")
+            with open(base + ".gestures.json", "w", encoding="utf-8") as fh:
+                json.dump([{"name": x.name, "hand": x.hand, "start": x.start, "end": x.end}
+                           for x in labels or []], fh)
         info = getattr(src, "info", None)
         fps = float(getattr(info, "fps", None) or 30.0)
         cal = src.calibration

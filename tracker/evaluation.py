@@ -3,7 +3,7 @@
 Definitions (docs/evaluation.md has them with examples):
 
 - a frame is **in view** when the ground truth has a person, the head is visible with its whole
-  box inside the image, and both shoulders are visible with their points inside the image;
+  box inside the image, and both shoulders' points are inside the image;
 - an **entry** is the first frame of a run of in-view frames (the person walking in, returning,
   or already there at frame 0);
 - a frame is **scored** when it is in view and at least ``settle_s`` (0.5 s) after its run's
@@ -442,7 +442,8 @@ def in_view(gt: GroundTruthFrame, image_size: tuple[int, int] | None,
             require_shoulders: bool = True, border_px: float = 1.0) -> bool:
     """The person is fully in view: present, head visible with its box inside the image at least
     ``border_px`` from its edges (the image spans -0.5 .. width - 0.5), and (by default) both
-    shoulders visible inside the image. ``image_size`` = (width, height); without it only
+    shoulders' points inside the image (occluded or not: turning sideways or an arm in front of a
+    shoulder is not leaving). ``image_size`` = (width, height); without it only
     visibility is checked."""
     if not gt.person:
         return False
@@ -455,10 +456,10 @@ def in_view(gt: GroundTruthFrame, image_size: tuple[int, int] | None,
         b = border_px
         if not (x >= b - 0.5 and y >= b - 0.5 and x + w <= W - 0.5 - b and y + h <= H - 0.5 - b):
             return False
-    if require_shoulders:
-        for s in ("left_shoulder", "right_shoulder"):
+    if require_shoulders:  # inside the image; a shoulder hidden behind the body or an arm is
+        for s in ("left_shoulder", "right_shoulder"):  # still in view
             j = gt.joints.get(s)
-            if j is None or not j.visible or not _inside(j.uv, image_size):
+            if j is None or not _inside(j.uv, image_size):
                 return False
     return True
 

@@ -176,8 +176,13 @@ def test_fully_in_view_definition():
     assert in_view(off, None)  # without an image size only visibility counts
     hidden = replace(g, joints={**g.joints, "left_shoulder": replace(g.joints["left_shoulder"],
                                                                      visible=False)})
-    assert not in_view(hidden, SIZE)
-    assert in_view(hidden, SIZE, require_shoulders=False)
+    assert in_view(hidden, SIZE)  # occluded (an arm in front, turned sideways) is still in view
+    outside = replace(g, joints={**g.joints, "right_shoulder": replace(g.joints["right_shoulder"],
+                                                                       uv=(-3.0, 200.0))})
+    assert not in_view(outside, SIZE)
+    assert in_view(outside, SIZE, require_shoulders=False)
+    no_head = replace(g, joints={**g.joints, "head": replace(g.joints["head"], visible=False)})
+    assert not in_view(no_head, SIZE)
 
 
 def test_walking_in_counts_from_when_fully_in_view():

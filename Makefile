@@ -47,9 +47,10 @@ install-desktop: setup
 	-command -v update-desktop-database >/dev/null && update-desktop-database $(XDG_DATA_HOME)/applications
 	@echo "installed $(XDG_DATA_HOME)/applications/bodydesk.desktop"
 
-# Wheel and sdist in dist/.
+# Wheel and sdist in dist/ (the wheel is built from the sdist, so both are complete).
+# Only old wheels/sdists are removed: dist/bodydesk/ is the PyInstaller build.
 dist: setup
-	rm -rf dist
+	rm -f dist/bodydesk-*.whl dist/bodydesk-*.tar.gz
 	$(BIN)/python -m build --outdir dist .
 
 # One-folder Linux build with PyInstaller in dist/bodydesk/.

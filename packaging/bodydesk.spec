@@ -27,8 +27,10 @@ a = Analysis(
         "pynput.keyboard._uinput", "pynput.mouse._dummy", "pynput.keyboard._dummy",
     ],
     # open3d 0.20 imports open3d.ml, plotly and dash (open3d.visualization.draw_plotly) at
-    # import time, so those stay in; the heavy optional ML stacks are left out
-    excludes=["torch", "tensorflow", "IPython", "jupyter", "sklearn", "pandas", "tkinter"],
+    # import-time, so those stay in; the heavy optional stacks and test-only packages (scipy and
+    # scikit-image come in through the test extras) are left out
+    excludes=["torch", "tensorflow", "IPython", "jupyter", "sklearn", "pandas", "tkinter",
+              "skimage", "scipy", "matplotlib", "pytest"],
     noarchive=False,
 )
 pyz = PYZ(a.pure)

@@ -705,10 +705,39 @@ class Foreground:
                 complete = eligible
             else:  # colour only, no hint: nothing can vouch for an unknown pixel
                 complete = np.zeros(busy.shape, bool)
+            self._restart_changing(feat, z, complete)
         if feat is not None:
             self._update_color(x, feat, eligible, complete, learning, last_learning, need_learn)
         if z is not None:
             self._update_depth(z, eligible, complete, learning, last_learning, need_learn)
+
+    def _restart_changing(self, feat: np.ndarray | None, z: np.ndarray | None,
+                          complete: np.ndarray) -> None:
+        """Completion wants a *still* background: a pixel being completed whose new sample
+        disagrees with its samples so far (depth beyond the depth margin, or colour beyond the
+        colour test) starts over, so a limb that passes outside the hint is not averaged in."""
+        o = self.options
+        cand = complete & ~(self._c_known & self._z_known)
+        if not cand.any():
+            return
+        changed = np.zeros(cand.shape, bool)
+        if z is not None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                m = self._z_sum / self._z_cnt
+                thr = np.float32(o.depth_margin_m) + np.float32(o.depth_margin_rel) * m
+                changed |= (self._z_cnt >= 1) & ~self._z_known & (np.abs(z - m) > thr)
+        if feat is not None:
+            n = np.maximum(self._c_cnt, 1.0)[..., None]
+            mean = self._c_s1 / n
+            var = np.maximum(self._c_s2 / n - mean * mean, 0.0)
+            changed |= (self._c_cnt >= 1) & ~self._c_known & color_deviation(feat, mean, var, o)
+        changed &= cand
+        if changed.any():
+            self._reset_color_sums(changed & ~self._c_known)
+            fz = changed & ~self._z_known
+            self._z_obs[fz] = 0
+            self._z_cnt[fz] = 0
+            self._z_sum[fz] = 0
 
     def _update_color(self, x: np.ndarray, feat: np.ndarray, eligible: np.ndarray,
                       complete: np.ndarray, learning: bool, last_learning: bool,

@@ -361,3 +361,27 @@ def test_person_present_from_frame_zero_without_any_hint_rgbd():
     assert np.nanmedian(err) < 0.05
     res, err = replay(ForegroundOptions(recede_frames=0))
     assert np.nanmedian(err) > 0.5
+
+
+def test_completion_waits_for_a_still_background():
+    # a region hinted during learning has no model; outside the hint later, it is completed
+    # only from samples that agree with each other (a limb passing by restarts the count)
+    w, h = 160, 120
+    fg = Foreground(ForegroundOptions(learn_frames=2, complete_samples=4), w, h)
+    grey = np.full((h, w, 3), 120, np.uint8)
+    hint = np.zeros((h, w), bool)
+    hint[40:80, 60:100] = True
+    elsewhere = np.zeros((h, w), bool)
+    elsewhere[:5, :5] = True
+    for _ in range(2):
+        fg.process(grey, None, hint)
+    assert not fg.known_mask()[60, 80]
+    for i in range(10):  # the region flickers between two colours: it stays foreground
+        img = grey.copy()
+        img[40:80, 60:100] = (40, 160, 200) if i % 2 else (200, 60, 30)
+        r = fg.process(img, None, elsewhere)
+        if i:
+            assert r.mask[60, 80], i
+    for i in range(8):  # then it holds still: learned as background
+        r = fg.process(grey, None, elsewhere)
+    assert not r.mask[40:80, 60:100].any()

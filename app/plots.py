@@ -67,12 +67,13 @@ class PlotsPanel(QtWidgets.QWidget):
         for (hand, ax), rgb in self.HAND_PENS.items():
             side = "L" if hand == "left_hand" else "R"
             style = pg.mkPen(rgb, width=1.5)
-            self.curves[(hand, ax)] = self.hands.plot(name=f"{side} {ax}", pen=style)
+            self.curves[(hand, ax)] = self.hands.plot(name=f"{side} {ax}", pen=style,
+                                                      antialias=True)
             self.series[(hand, ax)] = _Series()
         for key, rgb, name, plot in (("engine_fps", (80, 200, 255), "engine", self.perf),
                                      ("display_fps", (255, 255, 255), "display", self.perf),
                                      ("latency_ms", (255, 140, 0), "latency", self.latency)):
-            self.curves[key] = plot.plot(name=name, pen=pg.mkPen(rgb, width=1.5))
+            self.curves[key] = plot.plot(name=name, pen=pg.mkPen(rgb, width=1.5), antialias=True)
             self.series[key] = _Series()
         self.updates = 0
 

@@ -107,15 +107,14 @@ class ScriptedSource(Source):
 
 
 class StandInEngine:
-    """A stand-in for ``tracker.pipeline.Tracker`` used only while the real engine is missing.
+    """A test double of ``tracker.pipeline.Tracker`` with known output.
 
-    It reports the scripted scene's true joints (so the GUI tests can check where the overlays
-    and the avatar go) and records every command it receives.
+    It reports the scripted scene's true joints, boxes and particles, so the GUI tests can check
+    exactly where the overlays and the avatar go, and records every command it receives. The
+    real tracker runs in test_real_pipeline.py, test_settings_live.py and test_startup.py.
     """
 
     def __init__(self, calibration: Calibration, options=None, seed: int = 0) -> None:
-        from tracker.types import JointEstimate, Status, TargetView, TrackResult  # noqa: F401
-
         self.calibration = calibration
         self.options = options
         self.commands: list[str] = []

@@ -30,7 +30,7 @@ class BodyDims:
     spine: float = 0.52  # hip centre to the base of the neck
     hip_height: float = 0.95
     head_radii: tuple[float, float, float] = (0.078, 0.106, 0.092)
-    hand_radii: tuple[float, float, float] = (0.044, 0.062, 0.03)
+    hand_radii: tuple[float, float, float] = (0.044, 0.055, 0.03)
 
     @staticmethod
     def sample(rng: np.random.Generator) -> "BodyDims":
@@ -38,7 +38,7 @@ class BodyDims:
         return BodyDims(scale=s, upper_arm=0.30 * s, forearm=0.27 * s, shoulder_half=0.185 * s,
                         spine=0.52 * s, hip_height=0.95 * s,
                         head_radii=tuple(r * (0.96 + 0.04 * s) for r in (0.078, 0.106, 0.092)),
-                        hand_radii=tuple(r * s for r in (0.044, 0.062, 0.03)))
+                        hand_radii=tuple(r * s for r in (0.044, 0.055, 0.03)))
 
 
 #: the pose channels, one float each (see :func:`pose_skeleton`).
@@ -124,6 +124,11 @@ def pose_skeleton(p: dict[str, float], dims: BodyDims, cam_R: np.ndarray, camera
         th_a = H + lat * (0.026 * s) - f * (0.012 * s)
         th_b = th_a + unit(lat * 0.8 + f * 0.6) * (0.05 * s)
         prims.append(Prim(CAPSULE, "skin", f"{side}_hand", a=th_a, b=th_b, r=0.012 * s))
+        # four fingers, index next to the thumb, slightly curled towards the palm's side
+        for off, ln in ((0.026, 0.9), (0.009, 1.0), (-0.008, 0.95), (-0.024, 0.75)):
+            base = H + f * (0.036 * s) + lat * (off * s)
+            tip = base + f * (0.066 * ln * s) + zt * (0.008 * s)
+            prims.append(Prim(CAPSULE, "skin", f"{side}_hand", a=base, b=tip, r=0.0085 * s))
         prims.append(Prim(ELLIPSOID, sleeve, f"{side}_shoulder", c=S + Rb @ np.array([-sign * 0.01 * s, 0.0, 0]),
                           R=Rb, radii=np.array([0.05, 0.05, 0.052]) * s))
     # trunk

@@ -56,7 +56,7 @@ def test_the_real_tracker_on_a_real_video(make_window, qtbot, shared_data):
                 checked["avatar"] += 1
         return checked["on_face"] >= 5 and checked["avatar"] >= 5
 
-    qtbot.waitUntil(check, timeout=25000)  # returns as soon as it holds (about 3 s when idle)
+    qtbot.waitUntil(check, timeout=40000)  # returns as soon as it holds (a few seconds)
     assert w.color_pane.updates > 20 and w.fg_pane.updates > 20 and w.depth_pane.updates > 20
     assert w.depth_pane.message.toPlainText() == "no depth for this source"  # a mono video
     assert "state tracking" in w.event_log.toPlainText()

@@ -197,6 +197,11 @@ def run_bench(args) -> int:
     source = f"scripted tracks, {args.noise * 1000:g} mm noise" if args.script else (
         f"studio {args.kind}, " + ("ground truth" if args.truth else "through the tracker"))
     out: dict = {"source": source}
+    def progress(sc: str) -> None:
+        print(f"bench gestures: {sc} ... ({time.perf_counter() - t0:.0f} s)", file=sys.stderr,
+              flush=True)
+
+    progress("gestures")
     g = get("gestures")
     events, _, _ = recognise(g.samples)
     scored = [e for e in events if e.name not in POINTER_EVENTS]
@@ -212,6 +217,7 @@ def run_bench(args) -> int:
     out["pointer"] = pointer_figures(g, g.fps)
     quiet = {}
     for sc in [s for s in args.scenarios.split(",") if s]:
+        progress(sc)
         r = get(sc)
         ev, rec, _ = recognise(r.samples)
         ev = [e for e in ev if e.name not in POINTER_EVENTS]

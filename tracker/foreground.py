@@ -479,6 +479,11 @@ class Foreground:
         self._gain_tiles = np.ones((ty, tx, 3), np.float32)
 
     @property
+    def processing_size(self) -> tuple[int, int]:
+        """(width, height) the stage works at; a ``person_hint`` may be given at this size."""
+        return self.pw, self.ph
+
+    @property
     def ready(self) -> bool:
         return self._frames >= self.options.learn_frames
 
@@ -509,9 +514,9 @@ class Foreground:
     def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
                 person_hint: np.ndarray | None = None) -> ForegroundResult:
         """Segment one frame. ``depth_m``: HxW float32 metres registered to colour, NaN unknown
-        (``None`` for colour-only input). ``person_hint``: HxW bool, where the person is believed
-        to be (never learned into the background; unknown pixels inside it count as foreground
-        when there is no depth)."""
+        (``None`` for colour-only input). ``person_hint``: HxW bool (or at
+        :attr:`processing_size`), where the person is believed to be (never learned into the
+        background; unknown pixels inside it count as foreground when there is no depth)."""
         o = self.options
         t0 = time.perf_counter()
         times: dict[str, float] = {}
@@ -542,10 +547,15 @@ class Foreground:
         hint = None
         if person_hint is not None:
             ph = np.asarray(person_hint)
-            if ph.shape != (H, W):
-                raise InputError(f"foreground: person_hint must be {W}x{H}, got {ph.shape}")
-            hu = ph.astype(np.uint8)
-            hint = (hu if small_full else cv2.resize(hu, size, interpolation=cv2.INTER_AREA)) > 0
+            if ph.shape == (self.ph, self.pw):  # already at the processing size
+                hint = ph.astype(bool)
+            elif ph.shape == (H, W):
+                hu = ph.astype(np.uint8)
+                hint = (hu if small_full else
+                        cv2.resize(hu, size, interpolation=cv2.INTER_AREA)) > 0
+            else:
+                raise InputError(f"foreground: person_hint must be {W}x{H} (or the processing "
+                                 f"size {self.pw}x{self.ph}), got {ph.shape}")
         times["resize"] = (time.perf_counter() - t0) * 1e3
         lo, hi = o.blank_levels
         if float(x.max()) <= lo or float(x.min()) >= hi:

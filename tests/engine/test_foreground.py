@@ -201,6 +201,11 @@ def test_bad_input_is_refused_with_a_message():
         fg.process(np.zeros((240, 320, 3), np.uint8), None)
     with pytest.raises(InputError, match="depth"):
         fg.process(np.zeros((H, W, 3), np.uint8), np.zeros((10, 10), np.float32))
+    with pytest.raises(InputError, match="person_hint"):
+        fg.process(np.zeros((H, W, 3), np.uint8), None, np.zeros((10, 10), bool))
+    # a hint at the processing size is accepted as it is
+    pw, ph = fg.processing_size
+    fg.process(np.full((H, W, 3), 90, np.uint8), None, np.zeros((ph, pw), bool))
 
 
 def test_result_is_read_only_and_full_size():

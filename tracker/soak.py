@@ -131,7 +131,7 @@ def looped(clip: list[Frame], n: int, fps: float = 30.0):
 
 def soak(opts: SoakOptions = SoakOptions(), progress=None, process=None, frames=None,
          calibration=None) -> SoakReport:
-    """Run the soak; ``progress(i, rss)`` is called at every sample. ``process`` replaces the
+    """Run the soak; ``progress(i, rss_mb, samples)`` is called at every sample. ``process`` replaces the
     tracker's ``process`` (tests pass their own); ``frames``/``calibration`` a pre-rendered
     clip."""
     from .pipeline import Tracker, TrackerOptions
@@ -157,7 +157,7 @@ def soak(opts: SoakOptions = SoakOptions(), progress=None, process=None, frames=
             if i >= opts.warmup:
                 samples.append((i, m))
             if progress is not None:
-                progress(i, m)
+                progress(i, m, samples)
         del res
     dt = time.perf_counter() - t0
     return SoakReport(frames=opts.frames, seconds=dt, fps=opts.frames / max(dt, 1e-9),
@@ -188,13 +188,16 @@ def main(argv=None) -> int:
                            kind=args.kind, width=w, height=h, warmup=args.warmup,
                            sample_every=args.sample_every, config=args.config)
 
-        def progress(i: int, m: float) -> None:
+        t0 = time.perf_counter()
+
+        def progress(i: int, m: float, samples) -> None:
             if i % max(opts.sample_every, 1000) == 0:
-                print(f"\rframe {i}/{opts.frames}  RSS {m:7.1f} MB", end="", file=sys.stderr,
-                      flush=True)
+                # one line per 1000 frames, so an interrupted run still tells its slope
+                fps = i / max(time.perf_counter() - t0, 1e-9)
+                print(f"frame {i}/{opts.frames}  {fps:5.1f} fps  RSS {m:7.1f} MB  slope so far "
+                      f"{slope_per_1000(samples):+.3f} MB/1000", file=sys.stderr, flush=True)
 
         rep = soak(opts, progress=progress)
-        print("\r" + " " * 40 + "\r", end="", file=sys.stderr)
         print(rep.summary())
         if args.json:
             with open(args.json, "w", encoding="utf-8") as fh:

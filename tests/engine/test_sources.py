@@ -457,7 +457,8 @@ def test_synthetic_spec_reaches_the_studio(monkeypatch):
 
 @pytest.mark.parametrize("spec, msg", [
     ("webcam:0", r"unknown source type 'webcam'; use one of: PATH or recording:PATH"),
-    ("flux", r"'flux' is not a source; use one of: .*camera:N"),
+    ("flux", r"'flux' is not a source \(no file or folder of that name here either\); use one "
+             r"of: .*camera:N"),
     ("/no/such/folder", r"/no/such/folder: no such recording folder or video file"),
     ("", "no source given"),
     ("camera:", "name the camera"),

@@ -122,7 +122,8 @@ def open_source(spec: str, *, realtime: bool = False, loop: bool = False) -> Sou
             return realsense.RealSenseSource(spec=spec)
         if "/" in spec or "\\" in spec or "." in spec:
             raise InputError(f"{spec}: no such recording folder or video file")
-        raise InputError(f"{spec!r} is not a source; use one of: {_forms()}")
+        raise InputError(f"{spec!r} is not a source (no file or folder of that name here "
+                         f"either); use one of: {_forms()}")
     if prefix == "recording":
         return files.RecordingSource(Path(os.path.expanduser(rest)), realtime=realtime,
                                      loop=loop, spec=spec)

@@ -440,3 +440,21 @@ def test_spec_reopens_the_same_scene_and_realtime_paces():
     t0 = time.monotonic()
     n = sum(1 for _ in rt)
     assert n == 6 and time.monotonic() - t0 >= 5 / 30.0 - 1e-3
+
+
+def test_region_only_colour_path_matches_the_plain_full_frame_pipeline():
+    from tracker.synth.render import composite
+    from tracker.synth.source import StudioOptions
+
+    src = SyntheticSource("calm", "mono", frames=120, seed=3, present=True, width=320, height=240,
+                          options=StudioOptions(shadow_strength=0.0))
+    view = src.views[0]
+    main, other = src._skeletons(60.0)
+    layer = src._layer(view, 0, (main, other))
+    assert layer.roi is not None
+    fast = src._capture_color(view, [layer], np.random.default_rng(1), 1.0, None, None)
+    full = view.bg_color.copy()
+    composite(view.bg_color, view.bg_z, layer, full, None)
+    plain = view.sensor.capture(view.cam.to_raw(full), np.random.default_rng(1))
+    diff = np.abs(fast.astype(int) - plain.astype(int))
+    assert diff.max() <= 2 and diff.mean() < 0.05

@@ -14,7 +14,7 @@ import numpy as np
 
 from .appearance import Look
 from .camera import VirtualCamera
-from .geometry import (CAPSULE, ELLIPSOID, INF, Prim, capsule_normals, cast_capsule,
+from .geometry import (ELLIPSOID, INF, Prim, capsule_normals, cast_capsule,
                        cast_ellipsoid, clip_box, ellipsoid_local, ellipsoid_normals, sphere_bbox)
 
 

@@ -75,6 +75,9 @@ class _Bank:
 
 
 class ColorSensor:
+    """A colour camera's optics and sensor. :meth:`capture` is the plain full-frame pipeline;
+    the studio runs an equivalent one that redoes only the people's region (tested against it)."""
+
     def __init__(self, width: int, height: int, wb: np.ndarray, rng: np.random.Generator,
                  options: ColorSensorOptions = ColorSensorOptions()) -> None:
         self.o = options
@@ -109,6 +112,13 @@ class ColorSensor:
 
 
 class DepthSensor:
+    """Kinect-like depth: the random fields and the geometric hole tests (shadow, edges).
+
+    The per-frame assembly (noise, holes, dropouts, range, millimetres) lives in
+    :meth:`tracker.synth.source.SyntheticSource._capture_depth`, which redoes only the people's
+    region over a precomputed room.
+    """
+
     def __init__(self, fx: float, width: int, height: int, rng: np.random.Generator,
                  options: DepthSensorOptions = DepthSensorOptions()) -> None:
         self.o, self.fx = options, float(fx)
@@ -136,25 +146,3 @@ class DepthSensor:
         k = np.ones((3, 3), np.uint8)
         lo = cv2.erode(z, k)
         return (cv2.dilate(z, k) - lo) > np.maximum(np.float32(self.o.edge_jump), np.float32(self.o.edge_rel) * lo)
-
-    def capture(self, z: np.ndarray, holes: np.ndarray, dropout: np.ndarray,
-                rng: np.random.Generator, depth_scale: float = 0.001) -> np.ndarray:
-        """Camera depth z (metres) -> uint16 in units of ``depth_scale`` with 0 = no measurement.
-
-        ``holes`` are pixels known to be unmeasurable (shadow, edges: computed by the caller,
-        possibly cached for the static room); ``dropout`` is a per-pixel extra chance of a hole.
-        """
-        o = self.o
-        noisy = z + np.float32(o.noise_k) * z * z * self.noise.draw(rng)
-        u = self.uniform.draw(rng)
-        bad = holes | (u < dropout + np.float32(o.dropout_prob)) | (z < o.min_range) | (z > o.max_range)
-        d = np.round(noisy / np.float32(depth_scale))
-        d = np.clip(d, 0, 65535).astype(np.uint16)
-        d[bad] = 0
-        return d
-
-    def hole_mask(self, z: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Shadows plus a random share of the edge pixels."""
-        e = self.edges(z)
-        u = self.uniform.draw(rng)
-        return self.shadow(z) | (e & (u < self.o.edge_hole_prob))

@@ -19,10 +19,10 @@ import numpy as np
 
 from ..calib import Calibration
 from ..errors import InputError
-from ..types import KINDS, GestureLabel, GroundTruthFrame, GroundTruthJoint, Frame
+from ..types import JOINTS, KINDS, Frame, GestureLabel, GroundTruthFrame, GroundTruthJoint
 from ..sources.base import Source, SourceInfo
 from .appearance import Look, sample_look
-from .body import POSE_CHANNELS, BodyDims, Skeleton, pose_skeleton
+from .body import BodyDims, Skeleton, pose_skeleton
 from .camera import VirtualCamera
 from .geometry import ELLIPSOID, rot_x, rot_z, segments_hit_capsule, segments_hit_ellipsoid
 from .render import Lighting, PersonLayer, render_people
@@ -117,7 +117,6 @@ class _View:
         Dc = D[cand]
         hit = np.zeros(cand.size, bool)
         for p in prims:
-            c, r = p.bounding_sphere()
             if p.kind == ELLIPSOID:
                 hit |= segments_hit_ellipsoid(L, Dc, p.c, p.R, p.radii)
             else:
@@ -620,11 +619,7 @@ class SyntheticSource(Source):
         cam = self.views[0].cam
         W, H = self.width, self.height
         joints = {}
-        names = list(JOINT_GROUPS)
-        order = ["head", "torso", "left_shoulder", "left_elbow", "left_hand", "right_shoulder",
-                 "right_elbow", "right_hand"]
-        assert set(order) == set(names)
-        for name in order:
+        for name in JOINTS:
             xyz = main.joints[name]
             uv = cam.project(xyz[None])[0]
             inside = bool(0 <= uv[0] <= W - 1 and 0 <= uv[1] <= H - 1 and xyz[2] > 0)

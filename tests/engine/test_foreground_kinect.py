@@ -170,3 +170,23 @@ def test_depth_model_with_a_coarse_box_hint_every_frame(kinect):
             ious.append(iou(r.mask, m))
     print(f"kinect depth model, box hint: IoU mean {np.mean(ious):.3f} min {np.min(ious):.3f}")
     assert np.mean(ious) >= 0.93 and np.min(ious) >= 0.88
+
+
+def test_rgbd_with_a_coarse_box_hint_every_frame(kinect):
+    # both models, depth warped into the colour image, the person there from frame 0 and only a
+    # box for a hint (the registered mask's bounding box grown by 25 px, down to the bottom)
+    fg = Foreground(ForegroundOptions(), W, H)
+    ious = []
+    for i, (c, z, m) in enumerate(kinect):
+        zc = to_color(np.nan_to_num(z, nan=0.0))
+        zc[zc == 0] = np.nan
+        truth = to_color(m.astype(np.uint8)).astype(bool)
+        ys, xs = np.nonzero(truth)
+        box = np.zeros((H, W), bool)
+        box[max(ys.min() - 25, 0):, max(xs.min() - 25, 0):xs.max() + 26] = True
+        r = fg.process(c, zc, box)
+        if i >= 10:
+            ious.append(iou(r.mask, truth, BORDER))
+    print(f"kinect rgbd (registered), box hint: IoU mean {np.mean(ious):.3f} "
+          f"min {np.min(ious):.3f}")
+    assert np.mean(ious) >= 0.92 and np.min(ious) >= 0.85

@@ -157,6 +157,8 @@ class GesturesPanel(QtWidgets.QWidget):
         prow = QtWidgets.QHBoxLayout()
         self.profile_box = QtWidgets.QComboBox()
         self.profile_box.setToolTip("The profile being edited")
+        # picking another profile shows its bindings (and whether it may run programs)
+        self.profile_box.currentIndexChanged.connect(lambda _i: self._fill_table())
         prow.addWidget(self.profile_box, 1)
         self.reload_button = QtWidgets.QPushButton("Reload")
         self.reload_button.clicked.connect(self._reload)

@@ -44,13 +44,13 @@ def test_a_profile_that_runs_programs_says_so(panel):
     names = [panel.profile_box.itemText(i) for i in range(panel.profile_box.count())]
     plain = next(i for i, n in enumerate(names) if n.startswith("Plain"))
     launcher = next(i for i, n in enumerate(names) if n.startswith("Launcher"))
+    # picking a profile in the box shows its bindings and whether it may run programs
     panel.profile_box.setCurrentIndex(plain)
-    panel._fill_table()
     assert SHELL_NOTE not in panel.profile_label.text()
+    assert _row(panel, "swipe_up") == "-"
     panel.profile_box.setCurrentIndex(launcher)
-    panel._fill_table()
     assert panel.profile_label.text().endswith(SHELL_NOTE)
     assert _row(panel, "swipe_up") == "run xdg-open /tmp/notes.txt"
     panel.profile_box.setCurrentIndex(plain)
-    panel._fill_table()
     assert SHELL_NOTE not in panel.profile_label.text()
+    assert _row(panel, "swipe_left") == "key alt+tab"

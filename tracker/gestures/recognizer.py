@@ -124,6 +124,7 @@ class _Hand:
     last_stroke: str | None = None
     last_settle_t: float = -np.inf
     last_reversal_t: float = -np.inf  # the last wave reversal (lowering after a wave)
+    last_raised_t: float = -np.inf  # the last time the hand was raised above the head
     raise_since: float | None = None
     raise_fired: bool = False
     wave: _Wave = field(default_factory=_Wave)
@@ -383,6 +384,7 @@ class GestureRecognizer:
         if head is not None:
             height = float(to_user(p - head)[1])
             if height >= o.raise_height / o.gain("raise_hand"):
+                h.last_raised_t = s.t
                 if h.raise_since is None:
                     h.raise_since = s.t
                 if not h.raise_fired and s.t - h.raise_since >= o.raise_hold_s:
@@ -425,6 +427,7 @@ class GestureRecognizer:
                 and times[k] - h.last_settle_t < o.return_window_s)
             or (name == "swipe_down" and self._above_head(pos[k], head, o.hysteresis))
             or (name == "swipe_down" and times[k] - h.last_reversal_t < o.return_window_s)
+            or (name == "swipe_down" and times[k] - h.last_raised_t < o.return_window_s)
             or (name in _LATERAL and waving)
             or (name in _LATERAL and self._other_moves_opposite(other, times[k], pu[-1] - pu[k]))
         )

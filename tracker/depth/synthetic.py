@@ -46,7 +46,7 @@ def noise_texture(rng: np.random.Generator, size: int = 1024, contrast: float = 
 
 def synthetic_rig(width: int = 640, height: int = 480, *, hfov_deg: float = 62.0,
                   baseline_m: float = 0.09, rotation_deg: tuple[float, float, float] = (0.4, -0.8, 0.3),
-                  k1: float = -0.10, k2: float = 0.02, rng: np.random.Generator | None = None
+                  k1: float = -0.10, k2: float = 0.02
                   ) -> Calibration:
     """A side-by-side stereo rig with a small relative rotation and radial distortion."""
     fx = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)

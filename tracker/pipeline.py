@@ -69,6 +69,7 @@ class TrackerOptions:
     hand_size: float = 0.45  # hand box half-side, as a fraction of the face box width
     find_hands_every: int = 1
     merge_frames: int = 12
+    swap_frames: int = 30  # hands crossed this long were named the wrong way round
     face_zone: float = 1.0  # a hand within this many face boxes of the face's centre is on it
     face_depth_gap: float = 0.08  # ...and merged with it unless this much nearer (m)
     notip_frames: int = 10  # frames a hand may sit on skin that is no region's far end
@@ -78,7 +79,17 @@ class TrackerOptions:
     tip_gate: float = 2.0  # a region's hand point further than this (hand sizes) is ignored
     hand_exclusion: float = 0.8  # weight lost by a hand particle on the other hand
     face_exclusion_mono: float = 0.6  # weight lost by a hand particle on the face (no depth)
-    head_uv_offset: float = 0.0  # head point below the face box centre, in box heights
+    head_uv_offset: float = 0.0  # head point below the tracked head box centre, in box heights
+    # the head box tracked, from the face box: the head's centre is above the face box's
+    # (the eyes are about half-way between chin and crown; Haar frames eyebrows to mouth)
+    # and the head (with hair) is wider and taller than the face
+    head_box_up: float = 0.4  # in face box heights
+    head_box_w: float = 1.3
+    head_box_h: float = 1.6
+    face_width_m: tuple[float, float] = (0.08, 0.30)  # plausible face box widths (with depth)
+    head_relief_m: float = 0.15
+    head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
+    head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head  # a face must be this much nearer than beside the head
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
@@ -110,7 +121,7 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
-            tip_weight=0.0,
+            tip_weight=0.0, head_top_weight=0.0,
             body=replace(BodyOptions(), arm_learning=False), name="paper")
 
 
@@ -169,6 +180,7 @@ class Tracker:
         self._last_hand: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._merge = {h: 0 for h in HANDS}
         self._notip = {h: 0 for h in HANDS}
+        self._crossed = 0
         self._frames = 0
         self._clusters: list[tuple[float, float]] = []
 
@@ -273,13 +285,14 @@ class Tracker:
         t0 = time.perf_counter()
         skin = tips = None
         if self.head.active and self._skin_lut is not None:
-            skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self.head.box(), bins,
+            skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self._face_box(), bins,
                                          self.head.state.initial)
             tips = self.finder.tips(skin, self._hand_half(), self._shoulders())
         tm["skin"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if self.head.active:
             self._track_hands(bins, depth_w, tips)
+            self._check_sides()
         tm["hands"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if self.head.active and skin is not None:
@@ -329,7 +342,24 @@ class Tracker:
         return hint
 
     def _track_head(self, bins, depth_w, fg_w) -> None:
-        s = self.head.process(bins, depth_w)
+        o = self.options
+        void = o.histogram.void
+        H, W = bins.shape
+
+        def on_top(c, half):
+            # the head is the top of the person: foreground just above a particle's box (in its
+            # central columns) costs weight
+            xs = c[:, :1] + half[:, :1] * np.array([[-0.5, -0.25, 0.0, 0.25, 0.5]])
+            ys = c[:, 1:2] - half[:, 1:2] * np.array([[1.15, 1.3, 1.15, 1.3, 1.15]])
+            xi = np.clip(np.rint(xs).astype(np.intp), 0, W - 1)
+            yi = np.rint(ys).astype(np.intp)
+            inside = yi >= 0
+            yi = np.clip(yi, 0, H - 1)
+            above = (bins[yi, xi] != void) & inside
+            return 1.0 - o.head_top_weight * above.mean(axis=1)
+
+        pen = on_top if (fg_w is not None and o.head_top_weight > 0) else None
+        s = self.head.process(bins, depth_w, pen)
         if s is None:
             return
         self._last_head = self.head.box()
@@ -370,6 +400,13 @@ class Tracker:
         recovering = self.status == Status.RECOVERING and self._last_head is not None
         dets = self.face.process(col, fg_full if fg_ready else None, roi,
                                  use_profile=o.use_profile and (recovering or fg_ready))
+        if depth_w is not None and not fg_ready:
+            # no background yet (the whole frame is searched): a real head stands out in depth
+            # from what is beside it and has a human face's size
+            dets = [d for d in dets if self._stands_out(d, depth_w)]
+        self._fg_components = None
+        if fg_ready and fg_w is not None:  # ...and is the top of an upright person
+            dets = [d for d in dets if self._on_top(d, fg_w)]
         if not dets:
             self._pending = []
             return
@@ -397,11 +434,61 @@ class Tracker:
             return
         self._start_head(col, small, bins, depth_w, d)
 
+    def _on_top(self, det: FaceDetection, fg_w: np.ndarray) -> bool:
+        """True when the face is at the top of its foreground region: the person region it lies
+        on reaches no more than ``head_top_margin`` face heights above it (hair). The paper's
+        upright person has the head on top; a face-like pattern on an arm or the chest has
+        the rest of the person above it."""
+        s = self.scale
+        x, y, w, h = (v * s for v in det.box)
+        if self._fg_components is None:
+            self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
+                                                                   connectivity=8)
+        n, lab, stats, _ = self._fg_components
+        H, W = fg_w.shape
+        patch = lab[int(max(0, y)):int(min(H, y + h)), int(max(0, x)):int(min(W, x + w))]
+        ids = patch[patch > 0]
+        if ids.size == 0:
+            return True
+        comp = int(np.bincount(ids).argmax())
+        top = stats[comp, cv2.CC_STAT_TOP]
+        return y - top <= self.options.head_top_margin * h
+
+    def _stands_out(self, det: FaceDetection, depth_w: np.ndarray) -> bool:
+        """True unless depth shows the face flush with its surroundings (a picture, a poster):
+        the face's median depth must be nearer than the farther of the two regions beside the
+        head by ``head_relief_m``; without depth there (holes) the face passes."""
+        s = self.scale
+        x, y, w, h = (v * s for v in det.box)
+        H, W = depth_w.shape
+
+        def med(x0, x1, q=50):
+            x0, x1 = int(max(0, x0)), int(min(W, x1))
+            y0, y1 = int(max(0, y + 0.2 * h)), int(min(H, y + 0.8 * h))
+            if x1 - x0 < 1 or y1 - y0 < 1:
+                return np.nan
+            v = depth_w[y0:y1, x0:x1]
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, q)) if v.size >= 3 else np.nan
+
+        # the nearer part of the face box (robust to depth that is offset from the colour)
+        face = med(x, x + w, 20)
+        sides = [med(x - 1.1 * w, x - 0.6 * w), med(x + 1.6 * w, x + 2.1 * w)]
+        sides = [v for v in sides if np.isfinite(v)]
+        if not np.isfinite(face) or not sides:
+            return True
+        if max(sides) - face < self.options.head_relief_m:
+            return False
+        width_m = det.box[2] * face / self.calibration.fx  # a human face's physical size
+        lo, hi = self.options.face_width_m
+        return lo <= width_m <= hi
+
     def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
         s = self.scale
         x, y, w, h = det.box
-        centre = ((x + w / 2) * s, (y + h / 2) * s)
-        half = (w * s / 2, h * s / 2)
+        o = self.options
+        centre = ((x + w / 2) * s, (y + h / 2 - o.head_box_up * h) * s)
+        half = (o.head_box_w * w * s / 2, o.head_box_h * h * s / 2)
         if not self.head.init(bins, centre, half, depth_w):
             return
         self.skin = SkinModel.from_face(col, det.box, self.options.skin)
@@ -413,8 +500,19 @@ class Tracker:
             hd.reset()
         self._merge = {h: 0 for h in HANDS}
 
-    def _hand_half(self) -> float:
+    def _face_box(self):
+        """The face box (working pixels) implied by the tracked head box."""
         b = self.head.box()
+        if b is None:
+            return None
+        o = self.options
+        x, y, w, h = b
+        fw, fh = w / o.head_box_w, h / o.head_box_h
+        cx, cy = x + w / 2, y + h / 2 + o.head_box_up * fh
+        return (cx - fw / 2, cy - fh / 2, fw, fh)
+
+    def _hand_half(self) -> float:
+        b = self._face_box()
         return self.options.hand_size * (b[2] if b is not None else 20.0)
 
     def _on_face(self, trk, hb, depth_w) -> str:
@@ -434,7 +532,7 @@ class Tracker:
         return "merged"
 
     def _shoulders(self) -> dict[str, tuple[float, float]]:
-        hb = self.head.box()
+        hb = self._face_box()
         fw = hb[2]
         hcx, hcy = hb[0] + hb[2] / 2, hb[1] + hb[3] / 2
         bo = self.options.body
@@ -443,7 +541,7 @@ class Tracker:
 
     def _track_hands(self, bins, depth_w, tips) -> None:
         o = self.options
-        hb = self.head.box()
+        hb = self._face_box()
         half = self._hand_half()
         for name, trk in self.hands.items():
             if not trk.active:
@@ -500,13 +598,32 @@ class Tracker:
                 self._merge[name] = 0
                 self._notip[name] = 0
 
+    def _check_sides(self) -> None:
+        """Position constraint over time: facing the camera, the person's left hand is on the
+        image's right. Hands crossed for longer than ``swap_frames`` (a crossing gesture is
+        brief) mean the two were named the wrong way round: swap them."""
+        lh, rh = self.hands["left_hand"], self.hands["right_hand"]
+        if not (lh.active and rh.active):
+            self._crossed = 0
+            return
+        margin = self._hand_half()
+        crossed = lh.state.estimate[0] + margin < rh.state.estimate[0]
+        self._crossed = self._crossed + 1 if crossed else 0
+        if self._crossed >= self.options.swap_frames:
+            lh.state, rh.state = rh.state, lh.state
+            self._merge = {"left_hand": self._merge["right_hand"],
+                           "right_hand": self._merge["left_hand"]}
+            self._notip = {"left_hand": self._notip["right_hand"],
+                           "right_hand": self._notip["left_hand"]}
+            self._crossed = 0
+
     def _find_hands(self, small, skin, fg_w, index) -> None:
         missing = [h for h in HANDS if not self.hands[h].active]
         if not missing or self.skin is None:
             return
         if self._frames % self.options.find_hands_every:
             return
-        hb = self.head.box()
+        hb = self._face_box()
         half = self._hand_half()
         hcx = hb[0] + hb[2] / 2
         cands = self.finder.process(skin, half, self._shoulders(), self.rng)
@@ -555,9 +672,10 @@ class Tracker:
                 name=trk.name, box=_box_to_full(b, inv),
                 particles=np.ascontiguousarray(st.particles[:, :2] * inv),
                 weights=st.weights.copy(), depth_m=st.depth))
+            w_px = b[2] * inv / (o.head_box_w if is_head else 1.0)  # the head: its face's width
             return PartObservation((float(u), float(v)),
                                    st.depth if have_depth else None, conf,
-                                   width_px=float(b[2] * inv))
+                                   width_px=float(w_px))
 
         head = obs(self.head, True)
         parts = {h: (obs(t) if t.active else None) for h, t in self.hands.items()}

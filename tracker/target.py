@@ -41,6 +41,10 @@ class TargetOptions:
     lost_frames: int = 8  # this many misses in a row: the target is lost
     min_foreground: float = 0.25  # box foreground share below which the frame is a miss
     resample_ess: float = 1.0  # resample when ESS < resample_ess * N (1.0 = every frame)
+    # with depth the box's size follows the target's distance (a rigid head or hand has a fixed
+    # physical size): particle scales are drawn around z_start / z_now
+    depth_scale: bool = True
+    depth_jump_m: float = 0.25
 
     def __post_init__(self) -> None:
         if self.n_particles < 2:
@@ -89,6 +93,7 @@ class TargetState:
     fg_share: float = 1.0
     misses: int = 0
     age: int = 0
+    depth0: float | None = None  # depth at the start, for the scale from depth
 
 
 class TargetTracker:
@@ -132,7 +137,8 @@ class TargetTracker:
             z = float(zz) if np.isfinite(zz) else None
         est = np.array([centre[0], centre[1], 1.0, 1.0, velocity[0], velocity[1]])
         self.state = TargetState(p, np.full(o.n_particles, 1.0 / o.n_particles),
-                                 np.asarray(half, float), m.copy(), m.copy(), m.copy(), z, est)
+                                 np.asarray(half, float), m.copy(), m.copy(), m.copy(), z, est,
+                                 depth0=z)
         return True
 
     # ------------------------------------------------------------------ per frame
@@ -155,6 +161,10 @@ class TargetTracker:
             s.particles = s.particles[idx]
             s.weights = np.full(o.n_particles, 1.0 / o.n_particles)
         p = pf.predict(s.particles, o.motion, self.rng)
+        if o.depth_scale and depth is not None and s.depth is not None and s.depth0:
+            k = s.depth0 / max(s.depth, 1e-3)
+            jitter = np.exp(self.rng.normal(0.0, o.motion.scale_noise, (p.shape[0], 2)))
+            p[:, pf.SX:pf.SY + 1] = np.clip(k * jitter, o.motion.min_scale, o.motion.max_scale)
         centres, half = self.boxes(p)
         hists = box_histograms(bins, centres, half, self.hist)
         bc = bhattacharyya(s.model[None, :], hists)
@@ -186,7 +196,9 @@ class TargetTracker:
         s.misses = 0 if good else s.misses + 1
         if depth is not None:
             z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core)[0]
-            if np.isfinite(z):
+            # a jump beyond depth_jump_m is not the target moving (30 frames a second) but its
+            # box seeing past it (edges, holes, depth offset from colour): ignored
+            if np.isfinite(z) and (s.depth is None or abs(z - s.depth) <= o.depth_jump_m):
                 s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
         if o.model_update > 0 and s.score >= o.update_min_bc and s.fg_share > 0:
             s.adapted = (1 - o.model_update) * s.adapted + o.model_update * normalised(h_est)

@@ -26,7 +26,8 @@ def _shifted(img, dx):
 def test_bad_frames_never_crash_and_tracking_resumes(portrait):
     cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
     tr = Tracker(cal, TrackerOptions(), seed=0)
-    depth = np.full((480, 640), 1500, np.uint16)
+    depth = np.full((480, 640), 3000, np.uint16)  # the wall, 3 m away
+    depth[15:465, 200:440] = 500  # the person, 0.5 m away (the portrait's face is ~0.16 m)
     i = 0
 
     def feed(color, d=None, expect_empty=False):
@@ -57,7 +58,7 @@ def test_bad_frames_never_crash_and_tracking_resumes(portrait):
     assert r.joints["head"] is not None
     u, v = r.joints["head"].uv
     assert 250 < u < 400 and 80 < v < 300
-    assert r.joints["head"].xyz is not None and 1.4 < r.joints["head"].xyz[2] < 1.7
+    assert r.joints["head"].xyz is not None and 0.5 < r.joints["head"].xyz[2] < 0.7
 
 
 def test_empty_scene_reports_no_person():

@@ -59,9 +59,23 @@ def options_for(config: str):
     return TrackerOptions.paper() if config == "paper" else TrackerOptions()
 
 
-def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: bool = False):
-    """Frames and ground truth of one synthetic scenario, in memory."""
+def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: bool = False,
+           cache: str | None = None):
+    """Frames and ground truth of one synthetic scenario, in memory.
+
+    With ``cache`` (a folder), a rendering is kept there and reused by later runs (renders are
+    deterministic for a scenario, kind, frame count and seed)."""
+    import pickle
+    from pathlib import Path
+
     from ..synth import SyntheticSource
+
+    path = None
+    if cache:
+        path = Path(cache) / f"{scenario}{'_p' if present else ''}_{kind}_{frames}_{seed}.pkl"
+        if path.is_file():
+            with open(path, "rb") as fh:
+                return pickle.load(fh)
 
     src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
     out = []
@@ -75,6 +89,12 @@ def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: boo
     cal = src.calibration
     fps = float(getattr(src.info, "fps", None) or 30.0)
     src.close()
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        with open(tmp, "wb") as fh:
+            pickle.dump((cal, out, gt, labels, fps), fh, protocol=5)
+        os.replace(tmp, path)
     return cal, out, gt, labels, fps
 
 
@@ -95,6 +115,8 @@ def add_accuracy(p) -> None:
                         "from frame 0)")
     p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
     p.add_argument("--json", action="store_true", help="also print one JSON object per run")
+    p.add_argument("--cache", metavar="DIR",
+                   help="keep the renderings in DIR and reuse them in later runs")
 
 
 def scenario_list(names):
@@ -128,7 +150,8 @@ def run_accuracy(args) -> int:
     for scenario, present in scenario_list(args.scenarios):
         label = scenario + (" (present from frame 0)" if present else "")
         t0 = time.perf_counter()
-        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, present=present)
+        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, present=present,
+                                              cache=args.cache)
         t_render = time.perf_counter() - t0
         for config in args.configs:
             t1 = time.perf_counter()
@@ -163,6 +186,8 @@ def add_speed(p) -> None:
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--scenario", default="calm")
     p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
+    p.add_argument("--cache", metavar="DIR",
+                   help="keep the rendering in DIR and reuse it in later runs")
 
 
 def run_speed(args) -> int:
@@ -172,7 +197,7 @@ def run_speed(args) -> int:
           f"frames at 640x480 pre-decoded in memory")
     print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads "
           f"{cv2.getNumThreads()}; numpy {np.__version__}")
-    cal, frames, gt, _, _ = render(args.scenario, args.kind, args.frames)
+    cal, frames, gt, _, _ = render(args.scenario, args.kind, args.frames, cache=args.cache)
     if cal.size != (640, 480):
         print(f"note: the scene renders at {cal.width}x{cal.height}")
     rows = {}

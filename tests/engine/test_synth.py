@@ -277,6 +277,7 @@ def test_depth_noise_holes_and_range():
     assert 1.5e-3 < s_near < 5e-3 and 1.5e-3 < s_far < 5e-3
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_every_scenario_renders_with_consistent_ground_truth():
     for scen in SCENARIOS:
         src = SyntheticSource(scen, "rgbd", frames=None, seed=7, width=320, height=240)

@@ -170,8 +170,9 @@ def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
     h = b * b - a * c
     ok = (h >= 0) & (a > 1e-12)
     t = np.where(ok, (-b - np.sqrt(np.where(ok, h, 0))) / np.where(a > 1e-12, a, 1), INF)
-    y = baoa + t * bard
-    tcyl = np.where(ok & (y > 0) & (y < baba) & (t > 1e-4), t, INF)
+    with np.errstate(invalid="ignore"):  # inf * 0 where the ray misses: masked below
+        y = baoa + t * bard
+        tcyl = np.where(ok & (y > 0) & (y < baba) & (t > 1e-4), t, INF)
     # spherical caps
     out = tcyl
     for p in (pa, pb):

@@ -137,10 +137,12 @@ def pose_skeleton(p: dict[str, float], dims: BodyDims, cam_R: np.ndarray, camera
                           b=S + Rb @ np.array([-sign * 0.025 * s, 0.02 * s, 0.0]), r=0.055 * s))
     prims.append(Prim(ELLIPSOID, "shirt", "torso", c=N + Rb @ np.array([0, 0.15 * s, 0.0]), R=Rb,
                       radii=np.array([0.175, 0.19, 0.105]) * s))
+    prims.append(Prim(ELLIPSOID, "shirt", "torso", c=N + Rb @ np.array([0, 0.28 * s, 0.0]), R=Rb,
+                      radii=np.array([0.162, 0.17, 0.102]) * s))  # the waist, between chest and belly
     prims.append(Prim(ELLIPSOID, "shirt", "torso", c=P + Rb @ np.array([0, -0.15 * s, 0.0]), R=Rb,
                       radii=np.array([0.158, 0.2, 0.1]) * s))
-    prims.append(Prim(ELLIPSOID, "pants", "hips", c=P + Rb @ np.array([0, 0.02 * s, 0.0]), R=Rb,
-                      radii=np.array([0.165, 0.13, 0.105]) * s))
+    prims.append(Prim(ELLIPSOID, "pants", "hips", c=P + Rb @ np.array([0, 0.03 * s, 0.0]), R=Rb,
+                      radii=np.array([0.152, 0.12, 0.098]) * s))
     Ry = rot_y(p["yaw"])
     for sign in (1.0, -1.0):
         hip = P + Ry @ np.array([sign * 0.085 * s, 0.06 * s, 0.0])

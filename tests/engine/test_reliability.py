@@ -285,16 +285,34 @@ FATAL = [
 ]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("case", FATAL, ids=[c[0] for c in FATAL])
-def test_bad_input_gives_one_clear_message_and_a_non_zero_exit(bad, case):
+def _run_case(d: Path, case, port: int):
     name, argv, needle, *fakes = case
     if "BUSY" in argv:
-        port = str(_busy_port())
-        argv = [port if a == "BUSY" else a for a in argv]
-        needle = port
-    kw = {"fakes": fakes[0]} if fakes else {}
-    res = bodydesk(bad, *argv, **kw)
+        argv = [str(port) if a == "BUSY" else a for a in argv]
+        needle = str(port)
+    e = _env(d, fakes[0] if fakes else "0:size=64x48,fps=0")
+    e["BODYDESK_CONFIG_DIR"] = str(d / "cfg" / name)  # own settings and server token per case
+    res = subprocess.run([PY, "-m", "app", *argv], cwd=d, capture_output=True, text=True,
+                         timeout=120, env=e)
+    return needle, res
+
+
+@pytest.fixture(scope="module")
+def fatal_results(bad):
+    """Every FATAL case, run a few at a time (each is an independent subprocess)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    port = _busy_port()
+    with ThreadPoolExecutor(max_workers=max(2, min(4, os.cpu_count() or 2))) as ex:
+        futs = {c[0]: ex.submit(_run_case, bad, c, port) for c in FATAL}
+        return {k: f.result() for k, f in futs.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", FATAL, ids=[c[0] for c in FATAL])
+def test_bad_input_gives_one_clear_message_and_a_non_zero_exit(fatal_results, case):
+    name = case[0]
+    needle, res = fatal_results[name]
     assert res.returncode != 0, (res.stdout, res.stderr)
     assert "Traceback" not in res.stderr, res.stderr
     msgs = [ln for ln in res.stderr.splitlines() if ln.startswith("bodydesk: ")]

@@ -303,9 +303,12 @@ class Tracker:
         joints, targets = self._outputs(depth_w is not None)
         tm["body"] = (time.perf_counter() - t0) * 1e3
         tm["total"] = (time.perf_counter() - t_start) * 1e3
+        clusters = None
+        if self.head.active and self._clusters and not all(h.active for h in self.hands.values()):
+            clusters = np.asarray(self._clusters, float) / self.scale
         return TrackResult(frame_index=frame.index, t=float(frame.t), status=self.status,
                            joints=joints, targets=targets, depth_m=depth_m, foreground=fg_full,
-                           timings_ms=tm, message=msg)
+                           cluster_centres=clusters, timings_ms=tm, message=msg)
 
     # ------------------------------------------------------------------ pieces
     def _shot_cut(self, small: np.ndarray) -> bool:
@@ -627,7 +630,7 @@ class Tracker:
         half = self._hand_half()
         hcx = hb[0] + hb[2] / 2
         cands = self.finder.process(skin, half, self._shoulders(), self.rng)
-        self._clusters = [c.centre for c in cands]
+        self._clusters = [c.cluster.centre for c in cands]
         if not cands:
             return
         taken = [tuple(self.hands[h].state.estimate[:2]) for h in HANDS if self.hands[h].active]

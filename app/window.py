@@ -273,7 +273,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self.gestures_dock = None
         gp = self.gestures_panel = self._gestures_panel()
         if gp is not None:
-            self.gestures_dock = self._dock("Gestures", gp, QtCore.Qt.DockWidgetArea.LeftDockWidgetArea)
+            # in a scroll area: the panel's own minimum size must not widen the whole dock
+            scroll = QtWidgets.QScrollArea()
+            scroll.setWidgetResizable(True)
+            scroll.setWidget(gp)
+            self.gestures_dock = self._dock("Gestures", scroll,
+                                            QtCore.Qt.DockWidgetArea.LeftDockWidgetArea)
             self.tabifyDockWidget(self.settings_dock, self.gestures_dock)
             self.settings_dock.raise_()
 
@@ -666,6 +671,8 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.restoreState(QtCore.QByteArray(base64.b64decode(state)))
             else:
                 self._default_layout()
+                # docks take their sizes reliably only once the window is laid out
+                QtCore.QTimer.singleShot(0, self._default_layout)
             for name, sizes in (self.store.get("splitters") or {}).items():
                 if name in self._splitters and isinstance(sizes, list):
                     self._splitters[name].setSizes([int(x) for x in sizes])
@@ -682,12 +689,18 @@ class MainWindow(QtWidgets.QMainWindow):
         self.resize(w, h)
 
     def _default_layout(self) -> None:
-        self.resizeDocks([self.settings_dock], [330], QtCore.Qt.Orientation.Horizontal)
-        self.resizeDocks([self.plots_dock], [230], QtCore.Qt.Orientation.Vertical)
-        self.resizeDocks([self.plots_dock, self.log_dock], [980, 360],
+        """Docks and panes in proportion to the window (a laptop screen or a large monitor)."""
+        W, H = self.width(), self.height()
+        side = int(min(330, max(200, 0.21 * W)))
+        bottom = int(min(240, max(150, 0.24 * H)))
+        self.resizeDocks([self.settings_dock], [side], QtCore.Qt.Orientation.Horizontal)
+        self.resizeDocks([self.plots_dock], [bottom], QtCore.Qt.Orientation.Vertical)
+        self.resizeDocks([self.plots_dock, self.log_dock], [int(0.72 * W), int(0.28 * W)],
                          QtCore.Qt.Orientation.Horizontal)
-        self._splitters["top"].setSizes([640, 560])
-        self._splitters["main"].setSizes([430, 240])
+        centre_w = W - side
+        self._splitters["top"].setSizes([int(centre_w * 0.53), int(centre_w * 0.47)])
+        centre_h = H - bottom
+        self._splitters["main"].setSizes([int(centre_h * 0.62), int(centre_h * 0.38)])
 
     def save_settings(self) -> None:
         self.store.set("geometry", base64.b64encode(bytes(self.saveGeometry())).decode())

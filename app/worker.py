@@ -549,7 +549,9 @@ class Worker(QtCore.QObject):
                     # needs consecutive frames); playback slows down instead of skipping
                     while not self._stop.is_set() and not self._frames.wait_taken(0.05):
                         pass
-                self._frames.put(Captured(frame, self._last_frame_t, position if seekable else None))
+                # latency counts from here: a file's frame waiting for the engine is not "captured"
+                t_in = time.monotonic() if not live else self._last_frame_t
+                self._frames.put(Captured(frame, t_in, position if seekable else None))
                 position += 1
         finally:
             if recorder is not None:

@@ -56,6 +56,8 @@ def _pattern(look: Look, prim: Prim, pts: np.ndarray) -> np.ndarray:
     i = (loc[:, 1] * (n / 0.6)).astype(np.int32) % n
     j = ((loc[:, 0] + 0.4 * loc[:, 2]) * (n / 0.6)).astype(np.int32) % n
     folds = look.cloth_noise[i, j]
+    if look.pattern == "plain":
+        return look.shirt[None, :] * folds[:, None]
     base = np.broadcast_to(look.shirt, pts.shape).copy()
     if look.pattern == "stripes":
         band = ((loc[:, 1] / 0.035).astype(np.int32) % 2) == 0

@@ -176,10 +176,13 @@ class ColorPane(_ImagePane):
 def colorize_depth(depth_m: np.ndarray, lo: float, hi: float, lut: np.ndarray) -> np.ndarray:
     """HxW metres (NaN unknown) -> HxWx3 uint8 through ``lut`` (256x3).
 
-    Unknown depth, and depth at or below ``lo``, take ``lut[0]`` (the pane makes it black)."""
-    d = np.array(depth_m, dtype=np.float32)  # a copy: patchNaNs works in place
-    cv2.patchNaNs(d, 0.0)
-    idx = cv2.convertScaleAbs(d, alpha=255.0 / (hi - lo), beta=-lo * 255.0 / (hi - lo))
+    Known depth maps linearly onto ``lut[1:]`` (clamped to [lo, hi]); unknown depth (NaN, inf,
+    <= 0) takes ``lut[0]``, which the depth pane makes black."""
+    d = np.asarray(depth_m, dtype=np.float32)
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(d) & (d > 0)
+        idx = np.clip((d - lo) * (254.0 / (hi - lo)) + 1.0, 1.0, 255.0)
+    idx = np.where(valid, idx, 0.0).astype(np.uint8)
     return cv2.LUT(cv2.merge([idx, idx, idx]), lut.reshape(256, 1, 3))
 
 

@@ -245,3 +245,16 @@ def test_without_opengl_the_3d_pane_says_why_and_export_still_works(qtbot, monke
     paths = view.export(tmp_path)
     assert [p.name for p in paths] == ["avatar.ply", "avatar.obj"]  # no depth: no cloud
     assert all(p.is_file() and p.stat().st_size > 0 for p in paths)
+
+
+def test_depth_colours_unknown_is_black_and_the_scale_is_monotonic():
+    from app.panes import DEPTH_RANGE_M, colorize_depth
+
+    lut = np.zeros((256, 3), np.uint8)
+    lut[:, 0] = np.arange(256)  # red channel = index
+    d = np.array([[np.nan, 0.0, -1.0, np.inf, 0.2, DEPTH_RANGE_M[0], 2.5, DEPTH_RANGE_M[1], 9.0]],
+                 np.float32)
+    red = colorize_depth(d, *DEPTH_RANGE_M, lut)[0, :, 0].astype(int)
+    assert list(red[:4]) == [0, 0, 0, 0]  # unknown
+    assert red[4] == red[5] == 1 and red[7] == red[8] == 255  # clamped to the range
+    assert 1 < red[6] < 255 and red[6] == round((2.5 - 0.5) / 4.0 * 254 + 1)

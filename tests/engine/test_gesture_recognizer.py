@@ -339,3 +339,23 @@ def test_reset_and_the_live_channel():
         assert later.engagement.locked and later.options.swipe_distance == 0.5
     finally:
         live.disable()
+
+
+def test_spread_then_pinch_then_clap_after_rests_all_fire():
+    """The studio's order: spread, 1.2 s rest, pinch from there, 1.2 s rest, clap, part slowly.
+    The rest before the pinch must not make it look like the way back from the spread."""
+    s = Script().engage("right")
+    c = (s.body.front("left") + s.body.front("right")) / 2
+    sh = 0.19
+
+    def at(out):
+        return {"left": np.array([sh + out, c[1], c[2]]), "right": np.array([-sh - out, c[1], c[2]])}
+    s.move(2.0, **at(0.02)).hold(0.33)
+    for name, out, dur in (("spread", 0.26, 0.43), ("pinch", -0.02, 0.43), ("clap", -sh + 0.045, 0.3)):
+        t0 = s.t
+        s.move(dur, **at(out))
+        s.label(name, "both", t0, s.t)
+        s.hold(1.2 if name != "clap" else 0.27)
+    s.move(1.2, **at(-0.02)).hold(1.2)
+    events, _ = run(s, noise=0.004)
+    assert names(events) == [("spread", "both"), ("pinch", "both"), ("clap", "both")]

@@ -73,12 +73,19 @@ def best_stroke(times: np.ndarray, pos_user: np.ndarray, opts: GestureOptions
         ok = (comp >= thr) & (others < opts.off_axis_ratio * comp)
         if not np.any(ok):
             continue
-        k = int(np.argmax(np.where(ok, comp, -np.inf)))
+        k = latest_start(np.where(ok, comp, -np.inf), opts.settle_distance)
         score = float(comp[k] / thr)
         if score > best_score:
             best_score = score
             best = (name, float(comp[k]), float(times[-1] - times[first + k]), first + k)
     return best
+
+
+def latest_start(change: np.ndarray, tolerance: float) -> int:
+    """Where a motion began: the latest sample from which the change is within ``tolerance``
+    of the largest (a hand resting before it moves gives many equally good starts)."""
+    best = float(np.max(change))
+    return int(np.flatnonzero(change >= best - tolerance)[-1])
 
 
 def settled(times: np.ndarray, pos: np.ndarray, window: float, distance: float) -> bool:
@@ -580,7 +587,7 @@ class GestureRecognizer:
             ok = (c >= thr) & (sign * mL >= share) & (sign * mR >= share) & along
             if not np.any(ok):
                 continue
-            k = int(np.argmax(np.where(ok, c, -np.inf)))
+            k = latest_start(np.where(ok, c, -np.inf), o.settle_distance)
             seg_t, seg_d = times[first + k:], d[first + k:]
             speed = float(np.max(np.abs(np.diff(seg_d)) / np.maximum(np.diff(seg_t), 1e-3)))
             dur = float(s.t - times[first + k])

@@ -288,6 +288,7 @@ class SyntheticSource(Source):
                                frames=None if self.loop else self.n, fps=FPS)
         self._index = 0
         self._gt_cache: dict[int, GroundTruthFrame] = {}
+        self._layer_cache: dict[int, tuple] = {}
         self._skel_cache: dict[float, tuple] = {}
         self._t0: float | None = None
 
@@ -431,7 +432,7 @@ class SyntheticSource(Source):
         return self.render(i)
 
     def render(self, i: int) -> Frame:
-        """Frame ``i`` (also caches its ground truth)."""
+        """Frame ``i`` (its people's layer is kept a few frames for :meth:`ground_truth`)."""
         if not 0 <= i < self.n:
             raise InputError(f"{self.info.spec}: frame {i} is outside 0..{self.n - 1}")
         rng = np.random.default_rng(self._noise_key + [i])
@@ -459,11 +460,10 @@ class SyntheticSource(Source):
             images.append(img)
             if k == 0 and self.kind == "rgbd":
                 depth = self._capture_depth(view, layers[len(layers) // 2], rng)
-        if gt_layer is None:
-            gt_layer = self._layer(self.views[0], 0, (main, other))
-        self._gt_cache[i] = self._ground_truth(i, main, gt_layer)
-        if len(self._gt_cache) > 64:
-            self._gt_cache.pop(next(iter(self._gt_cache)))
+        if gt_layer is not None:  # the ground truth is worked out when asked for
+            self._layer_cache[i] = (main, gt_layer)
+            if len(self._layer_cache) > 4:
+                self._layer_cache.pop(next(iter(self._layer_cache)))
         return Frame(index=i, t=i / FPS, color=images[0], depth=depth,
                      right=images[1] if self.kind == "stereo" else None)
 
@@ -658,9 +658,14 @@ class SyntheticSource(Source):
             raise InputError(f"{self.info.spec}: frame {i} is outside 0..{self.n - 1}")
         gt = self._gt_cache.get(i)
         if gt is None:
-            main, other = self._skeletons(float(i))
-            layer = self._layer(self.views[0], 0, (main, other))
-            gt = self._ground_truth(i, main, layer)
+            hit = self._layer_cache.get(i)
+            if hit is None:
+                main, other = self._skeletons(float(i))
+                hit = (main, self._layer(self.views[0], 0, (main, other)))
+            gt = self._ground_truth(i, *hit)
+            self._gt_cache[i] = gt
+            if len(self._gt_cache) > 64:
+                self._gt_cache.pop(next(iter(self._gt_cache)))
         return gt
 
     def gestures(self) -> list[GestureLabel]:
@@ -669,6 +674,7 @@ class SyntheticSource(Source):
 
     def close(self) -> None:
         self._gt_cache.clear()
+        self._layer_cache.clear()
 
 
 def _ro(a) -> np.ndarray:

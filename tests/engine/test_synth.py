@@ -459,3 +459,18 @@ def test_region_only_colour_path_matches_the_plain_full_frame_pipeline():
     plain = view.sensor.capture(view.cam.to_raw(full), np.random.default_rng(1))
     diff = np.abs(fast.astype(int) - plain.astype(int))
     assert diff.max() <= 2 and diff.mean() < 0.05
+
+
+def test_fast_has_motion_blur_and_lights_change_the_image():
+    fast = SyntheticSource("fast", "mono", frames=None, seed=2, width=320, height=240)
+    blurred = [i for i in range(40, fast.n, 4)
+               if len(fast._subsamples(i, fast._skeletons(float(i))[0])) > 1]
+    assert len(blurred) >= 5
+    li = SyntheticSource("lights", "rgbd", frames=None, seed=1, width=160, height=120)
+    g = li.plan.gain
+    dark, bright = int(np.argmin(g)), int(np.argmax(g))
+    a = li.render(dark).color.astype(float)
+    b = li.render(bright).color.astype(float)
+    assert b.mean() > 1.3 * a.mean()
+    ratio = lambda im: im[..., 0].mean() / im[..., 2].mean()  # blue / red
+    assert abs(ratio(a) - ratio(b)) > 0.05

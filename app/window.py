@@ -691,7 +691,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _default_layout(self) -> None:
         """Docks and panes in proportion to the window (a laptop screen or a large monitor)."""
         W, H = self.width(), self.height()
-        side = int(min(330, max(200, 0.21 * W)))
+        side = int(min(345, max(200, 0.23 * W)))
         bottom = int(min(240, max(150, 0.24 * H)))
         self.resizeDocks([self.settings_dock], [side], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.plots_dock], [bottom], QtCore.Qt.Orientation.Vertical)

@@ -53,14 +53,14 @@ def two_bone_ik(S: np.ndarray, target: np.ndarray, a: float, b: float,
                 pole: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Elbow and hand for a shoulder ``S`` reaching to ``target`` (clamped to the arm's reach)."""
     v = target - S
-    d = float(np.linalg.norm(v))
+    d = math.sqrt(float(v @ v))
     u = v / d if d > 1e-9 else np.array([0.0, 1.0, 0.0])
     d = min(max(d, abs(a - b) + 0.03), (a + b) * 0.995)
     H = S + u * d
     cos_a = (a * a + d * d - b * b) / (2 * a * d)
     sin_a = math.sqrt(max(0.0, 1 - cos_a * cos_a))
     w = pole - (pole @ u) * u
-    if np.linalg.norm(w) < 1e-6:
+    if float(w @ w) < 1e-12:
         w = np.cross(u, np.array([1.0, 0.0, 0.0]))
     w = unit(w)
     E = S + a * (cos_a * u + sin_a * w)

@@ -36,7 +36,7 @@ def rot_z(a: float) -> np.ndarray:
 
 
 def unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(float(v @ v))
     return v / n if n > 0 else v
 
 
@@ -80,7 +80,8 @@ class Prim:
         if self.kind == ELLIPSOID:
             return self.c, float(np.max(self.radii))
         mid = 0.5 * (self.a + self.b)
-        return mid, 0.5 * float(np.linalg.norm(self.b - self.a)) + self.r
+        d = self.b - self.a
+        return mid, 0.5 * math.sqrt(float(d @ d)) + self.r
 
 
 def sphere_bbox(c: np.ndarray, r: float, fx: float, fy: float, cx: float, cy: float,

@@ -105,7 +105,7 @@ class _View:
         L = self.light.light_pos.astype(np.float32)
         spheres = [p.bounding_sphere() for p in prims]
         cen = np.mean([c for c, _ in spheres], axis=0).astype(np.float32)
-        rad = max(float(np.linalg.norm(c - cen)) + r for c, r in spheres)
+        rad = max(math.sqrt(float((c - cen) @ (c - cen))) + r for c, r in spheres)
         D = self.grid_P - L
         dd = np.maximum(np.einsum("ij,ij->i", D, D), 1e-9)
         sp = (D @ (cen - L)) / dd

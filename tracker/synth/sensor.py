@@ -1,8 +1,8 @@
 """Sensor models: what a real colour camera and a Kinect-like depth camera do to a clean render.
 
 Colour: lens blur, vignetting, exposure, white balance, shot and read noise, gamma, 8 bits.
-Depth: axial noise growing with the square of the distance (sigma = k z^2), millimetre
-quantisation, the projector's shadow beside foreground edges, holes at depth discontinuities,
+Depth: axial noise growing with the square of the distance (sigma = k z^2), the layering of
+a disparity measured in 1/8 pixel steps, millimetre quantisation, the projector's shadow beside foreground edges, holes at depth discontinuities,
 random dropouts (more on dark, glossy and glass surfaces), and a working range; 0 = no
 measurement.
 
@@ -42,6 +42,7 @@ class DepthSensorOptions:
     min_range: float = 0.5
     max_range: float = 6.0
     projector_baseline: float = 0.075  # metres to the projector, on the camera's +x side
+    disparity_subpixel: int = 8  # disparity steps per pixel (0: no depth quantisation)
     edge_jump: float = 0.05  # a depth step (metres) counted as an edge ...
     edge_rel: float = 0.06  # ... and at least this share of the nearer depth (slanted floors aren't edges)
     edge_hole_prob: float = 0.55

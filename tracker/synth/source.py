@@ -598,6 +598,14 @@ class SyntheticSource(Source):
                                np.where(pm, np.float32(o.dropout_prob), view.thr_bg[r0:r1, c0:c1]))
                 bad[r0:r1, c0:c1] = (ds.shadow(z) | (U[r0:r1, c0:c1] < thr) | (z < o.min_range)
                                      | (z > o.max_range))
+        if o.disparity_subpixel > 0:
+            # structured light measures disparity in 1/N pixel steps: depth comes in layers
+            # z^2 / (f b N) apart (about 2.9e-3 z^2 m for a Kinect)
+            c = np.float32(view.cam.fx * o.projector_baseline * o.disparity_subpixel)
+            np.maximum(noisy, np.float32(0.05), out=noisy)
+            q = np.round(c / noisy)
+            np.maximum(q, np.float32(1.0), out=q)
+            noisy = c / q
         noisy *= np.float32(1.0 / self.o.depth_scale)
         noisy += np.float32(0.5)
         np.clip(noisy, 0, 65535, out=noisy)

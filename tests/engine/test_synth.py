@@ -474,3 +474,25 @@ def test_fast_has_motion_blur_and_lights_change_the_image():
     assert b.mean() > 1.3 * a.mean()
     ratio = lambda im: im[..., 0].mean() / im[..., 2].mean()  # blue / red
     assert abs(ratio(a) - ratio(b)) > 0.05
+
+
+def test_primitive_boxes_contain_their_whole_outline(rng):
+    from tracker.synth.camera import VirtualCamera
+    from tracker.synth.geometry import ELLIPSOID, Prim, cast_ellipsoid
+    from tracker.synth.render import prim_bbox
+
+    cam = VirtualCamera(np.array([[500.0, 0, 160], [0, 500, 120], [0, 0, 1]]), np.zeros(5), 320, 240)
+    for _ in range(40):
+        R, _ = cv2.Rodrigues(rng.normal(size=3))
+        c = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3), rng.uniform(0.8, 2.5)])
+        radii = rng.uniform(0.02, 0.25, 3)
+        p = Prim(ELLIPSOID, "skin", "x", c=c, R=R, radii=radii)
+        t = cast_ellipsoid(cam.xn, cam.yn, c, R, radii)
+        rows, cols = np.nonzero(np.isfinite(t))
+        b = prim_bbox(cam, p)
+        if rows.size == 0:
+            continue
+        assert b is not None
+        assert b[0] <= cols.min() and cols.max() < b[2] and b[1] <= rows.min() and rows.max() < b[3]
+        # and it is tight: at most a few pixels of slack
+        assert cols.min() - b[0] <= 3 and b[2] - cols.max() <= 4

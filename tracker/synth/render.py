@@ -8,6 +8,7 @@ primitive, and per-part silhouettes (for ground-truth boxes and visibility).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -97,11 +98,35 @@ def _albedo(look: Look, prim: Prim, pts: np.ndarray, q: np.ndarray | None) -> np
     return _pattern(look, prim, pts).astype(np.float32)
 
 
+def ellipsoid_bbox(cam: VirtualCamera, p: Prim):
+    """The exact canvas box of an ellipsoid's outline (from its dual quadric), clipped; ``None``
+    when it is outside the canvas, ``False`` when the camera is not clear of it (use a sphere)."""
+    T = np.eye(4)
+    T[:3, :3] = p.R * np.asarray(p.radii)[None, :]
+    T[:3, 3] = p.c
+    Qd = T @ np.diag([1.0, 1.0, 1.0, -1.0]) @ T.T
+    P = np.array([[cam.fx, 0, cam.ccx, 0], [0, cam.fy, cam.ccy, 0], [0, 0, 1, 0]])
+    C = -(P @ Qd @ P.T)  # so that C[2, 2] > 0 for an ellipsoid in front of the camera
+    if C[2, 2] <= 1e-12:
+        return False
+    du = C[0, 2] ** 2 - C[0, 0] * C[2, 2]
+    dv = C[1, 2] ** 2 - C[1, 1] * C[2, 2]
+    if du < 0 or dv < 0:
+        return False
+    u0 = (C[0, 2] - math.sqrt(du)) / C[2, 2]
+    u1 = (C[0, 2] + math.sqrt(du)) / C[2, 2]
+    v0 = (C[1, 2] - math.sqrt(dv)) / C[2, 2]
+    v1 = (C[1, 2] + math.sqrt(dv)) / C[2, 2]
+    return clip_box((int(math.floor(u0)) - 1, int(math.floor(v0)) - 1, int(math.ceil(u1)) + 2,
+                     int(math.ceil(v1)) + 2), cam.cw, cam.ch)
+
+
 def prim_bbox(cam: VirtualCamera, p: Prim) -> tuple[int, int, int, int] | None:
     """Conservative canvas box of a primitive (a capsule: the union of its end spheres' boxes)."""
     args = (cam.fx, cam.fy, cam.ccx, cam.ccy, cam.cw, cam.ch)
     if p.kind == ELLIPSOID:
-        return sphere_bbox(p.c, float(np.max(p.radii)), *args)
+        exact = ellipsoid_bbox(cam, p)
+        return exact if exact is not False else sphere_bbox(p.c, float(np.max(p.radii)), *args)
     ba = sphere_bbox(p.a, p.r, *args, clip=False)
     bb = sphere_bbox(p.b, p.r, *args, clip=False)
     if ba is None or bb is None:  # an end behind the camera: fall back to the bounding sphere

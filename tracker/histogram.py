@@ -159,7 +159,7 @@ def box_histograms(bins: np.ndarray, centres: np.ndarray, half: np.ndarray,
     half = np.atleast_2d(np.asarray(half, dtype=np.float64))
     n = centres.shape[0]
     idx, inside, k = sample_indexes(centres, half, bins.shape[:2], options.grid, options.kernel)
-    b = bins.ravel()[idx].astype(np.int64)
+    b = bins.reshape(-1)[idx].astype(np.int64)
     b[~inside] = options.void
     nb1 = options.nbins + 1
     flat = (np.arange(n)[:, None] * nb1 + b).ravel()

@@ -248,6 +248,7 @@ class Tracker:
         if depth_m is not None:
             step = int(round(1.0 / self.scale))
             dw = depth_m[::step, ::step][: self.wh, : self.ww] if step > 1 else depth_m
+            dw = np.ascontiguousarray(dw)  # sampled many times a frame: no strided copies
             if dw.shape == (self.wh, self.ww) and np.isfinite(dw).any():
                 depth_w = dw
         tm["prepare"] = (time.perf_counter() - t0) * 1e3
@@ -403,10 +404,10 @@ class Tracker:
         recovering = self.status == Status.RECOVERING and self._last_head is not None
         dets = self.face.process(col, fg_full if fg_ready else None, roi,
                                  use_profile=o.use_profile and (recovering or fg_ready))
-        if depth_w is not None and not fg_ready:
-            # no background yet (the whole frame is searched): a real head stands out in depth
-            # from what is beside it and has a human face's size
-            dets = [d for d in dets if self._stands_out(d, depth_w)]
+        if depth_w is not None:
+            # a human face's physical size; and while no background is known (the whole frame
+            # is searched) a real head stands out in depth from what is beside it
+            dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready)]
         self._fg_components = None
         if fg_ready and fg_w is not None:  # ...and is the top of an upright person
             dets = [d for d in dets if self._on_top(d, fg_w)]
@@ -457,7 +458,7 @@ class Tracker:
         top = stats[comp, cv2.CC_STAT_TOP]
         return y - top <= self.options.head_top_margin * h
 
-    def _stands_out(self, det: FaceDetection, depth_w: np.ndarray) -> bool:
+    def _stands_out(self, det: FaceDetection, depth_w: np.ndarray, relief: bool = True) -> bool:
         """True unless depth shows the face flush with its surroundings (a picture, a poster):
         the face's median depth must be nearer than the farther of the two regions beside the
         head by ``head_relief_m``; without depth there (holes) the face passes."""
@@ -476,11 +477,11 @@ class Tracker:
 
         # the nearer part of the face box (robust to depth that is offset from the colour)
         face = med(x, x + w, 20)
+        if not np.isfinite(face):
+            return True
         sides = [med(x - 1.1 * w, x - 0.6 * w), med(x + 1.6 * w, x + 2.1 * w)]
         sides = [v for v in sides if np.isfinite(v)]
-        if not np.isfinite(face) or not sides:
-            return True
-        if max(sides) - face < self.options.head_relief_m:
+        if relief and sides and max(sides) - face < self.options.head_relief_m:
             return False
         width_m = det.box[2] * face / self.calibration.fx  # a human face's physical size
         lo, hi = self.options.face_width_m

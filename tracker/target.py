@@ -65,7 +65,7 @@ def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: i
                core: float) -> np.ndarray:
     """Median of the finite depth samples in the central part of each box (NaN if none)."""
     idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
-    z = depth.ravel()[idx]
+    z = depth.reshape(-1)[idx]
     z = np.where(inside, z, np.nan)
     z = np.sort(z, axis=1)  # NaNs sort last
     n = np.sum(np.isfinite(z), axis=1)
@@ -94,6 +94,7 @@ class TargetState:
     misses: int = 0
     age: int = 0
     depth0: float | None = None  # depth at the start, for the scale from depth
+    jumps: int = 0  # consecutive frames whose depth jumped away from the tracked one
 
 
 class TargetTracker:
@@ -198,8 +199,18 @@ class TargetTracker:
             z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core)[0]
             # a jump beyond depth_jump_m is not the target moving (30 frames a second) but its
             # box seeing past it (edges, holes, depth offset from colour): ignored
-            if np.isfinite(z) and (s.depth is None or abs(z - s.depth) <= o.depth_jump_m):
-                s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
+            # (unless the jump persists: then the old depth was the wrong one)
+            if np.isfinite(z):
+                if s.depth is None or abs(z - s.depth) <= o.depth_jump_m:
+                    s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
+                    s.jumps = 0
+                elif s.jumps >= 5:  # re-lock, keeping the box's current size
+                    if s.depth0:
+                        s.depth0 = float(s.depth0 / s.depth * z)
+                    s.depth = float(z)
+                    s.jumps = 0
+                else:
+                    s.jumps += 1
         if o.model_update > 0 and s.score >= o.update_min_bc and s.fg_share > 0:
             s.adapted = (1 - o.model_update) * s.adapted + o.model_update * normalised(h_est)
             s.model = o.anchor * s.initial + (1 - o.anchor) * s.adapted

@@ -25,7 +25,7 @@ def hand_options(**overrides) -> TargetOptions:
     """The hands' defaults: a faster, noisier motion model than the head's."""
     base = TargetOptions(
         n_particles=120,
-        motion=MotionModel(pos_noise=5.0, vel_noise=3.0, scale_noise=0.03, damping=0.9,
+        motion=MotionModel(pos_noise=8.0, vel_noise=3.0, scale_noise=0.03, damping=0.9,
                            min_scale=0.5, max_scale=2.0),
         colour_lambda=20.0, sigma_depth_m=0.12, model_update=0.02, update_min_bc=0.6,
         lost_bc=0.3, lost_frames=8, min_foreground=0.2)

@@ -20,7 +20,7 @@ from .target import TargetOptions, TargetTracker
 def head_options(**overrides) -> TargetOptions:
     """The head's defaults: slower and less noisy than the hands'."""
     base = TargetOptions(
-        n_particles=100,
+        n_particles=60,
         motion=MotionModel(pos_noise=3.0, vel_noise=1.5, scale_noise=0.015, damping=0.9,
                            min_scale=0.5, max_scale=2.0),
         colour_lambda=20.0, sigma_depth_m=0.12, model_update=0.03, update_min_bc=0.6,

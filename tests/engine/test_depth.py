@@ -180,9 +180,10 @@ def test_raw_stereo_depth_is_registered_to_the_raw_left_image(raw_rig_scene):
     assert z.shape == (480, 640) and z.dtype == np.float32
     assert not z.flags.writeable
     valid = np.isfinite(z)
-    assert valid.mean() > 0.75
+    assert valid.mean() > 0.85  # alpha=1 keeps the raw image's borders
     rel = np.abs(z[valid] - depth[valid]) / depth[valid]
-    assert (rel < 0.05).mean() > 0.85
+    assert (rel < 0.05).sum() / z.size > 0.72  # of all pixels: within 5 % of the truth
+    assert (rel < 0.05).mean() > 0.78
     for zt in (3.8, 2.6, 1.6, 0.6):  # each plane's median within 2 %
         m = np.isclose(depth, zt) & valid
         assert m.sum() > 200
@@ -338,7 +339,7 @@ def test_studio_stereo_depth_at_the_head_and_hands():
     src = SyntheticSource("calm", kind="stereo", frames=300, seed=0)
     stage = StereoDepth(src.calibration)
     errs = {"head": [], "left_hand": [], "right_hand": []}
-    for i in (100, 160, 220):
+    for i in (100, 160, 190, 220):
         f = src.render(i)
         g = src.ground_truth(i)
         assert in_view(g, (src.calibration.width, src.calibration.height))
@@ -346,11 +347,14 @@ def test_studio_stereo_depth_at_the_head_and_hands():
         for name, behind in (("head", 0.09), ("left_hand", 0.03), ("right_hand", 0.03)):
             j = g.joints[name]
             x, y, w, h = j.box
+            if x < 4 or y < 4 or x + w > 636 or y + h > 476:
+                continue  # cut by the image border
             cx, cy = x + w / 2, y + h / 2
             patch = z[int(cy - h / 4):int(cy + h / 4) + 1, int(cx - w / 4):int(cx + w / 4) + 1]
             assert np.isfinite(patch).mean() > 0.5, (i, name)
             errs[name].append(abs(np.nanmedian(patch) - (j.xyz[2] - behind)))
     for name, e in errs.items():
+        assert len(e) >= 1, name
         assert np.median(e) < 0.05, (name, e)
 
 

@@ -71,7 +71,8 @@ class StereoOptions:
     refine_max_step: float = 0.75  # a refinement step larger than this (px) is not applied
     refine_min_texture: float = 0.0  # mean squared x-gradient (grey levels^2/px^2) needed to refine
     refine_max_spread: float = 2.0  # px; no refinement where the window spans a depth edge
-    alpha: float = 0.0  # stereoRectify's free scaling (0 = only valid pixels, 1 = all pixels)
+    alpha: float = 1.0  # stereoRectify free scaling: 1 keeps every raw pixel (measured: the
+    #                     border rows and columns, where hands hang, keep their depth)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
 
     def __post_init__(self) -> None:

@@ -53,7 +53,7 @@ class StudioOptions:
     shutter: float = 0.5  # exposure time as a share of the frame interval (motion blur)
     mono_jpeg_quality: tuple[int, int] = (78, 92)  # a webcam's MJPEG quality range (0, 0: none)
     blur_step_px: float = 4.0  # a hand moving more than this during the exposure adds a sub-sample
-    max_subsamples: int = 6
+    max_subsamples: int = 5
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
     head_row_offset: float = 0.23  # the camera aims the head this share of the height above centre
     shadow_strength: float = 0.8  # share of the direct light the people's shadows take away

@@ -363,6 +363,6 @@ def test_bench_stereo_reports_median_milliseconds(raw_rig_scene):
 
     cal, left, right, _ = raw_rig_scene
     ms = bench_stereo(repeats=3, frames=[Frame(0, 0.0, left, right=right)], calibration=cal)
-    assert set(ms) == {"rectify", "disparity", "register", "total"}
+    assert set(ms) == {"rectify", "disparity", "register", "total", "cpu_total"}
     assert all(v > 0 for v in ms.values())
     assert ms["total"] >= ms["disparity"]

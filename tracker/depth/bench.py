@@ -61,7 +61,8 @@ def cpu_description() -> str:
 def bench_stereo(options: StereoOptions | None = None, *, repeats: int = 30,
                  scenes: Sequence[Scene] | None = None, frames: Sequence[Frame] | None = None,
                  calibration: Calibration | None = None) -> dict[str, float]:
-    """Median milliseconds per sub-stage and in total of :class:`StereoDepth.process`.
+    """Median milliseconds per sub-stage and in total of :class:`StereoDepth.process`, and the
+    median process CPU time per frame (``cpu_total``: less sensitive to other jobs' load).
 
     By default on a rendered 640x480 room; pass ``frames`` + ``calibration`` to time real input.
     """
@@ -77,12 +78,13 @@ def bench_stereo(options: StereoOptions | None = None, *, repeats: int = 30,
         stage = StereoDepth(cal, options)
         stage.process(fs[0])  # warm-up
         for k in range(repeats):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             r = stage.process(fs[k % len(fs)])
             total = (time.perf_counter() - t0) * 1e3
             for name, v in r.timings_ms.items():
                 times.setdefault(name, []).append(v)
             times.setdefault("total", []).append(total)
+            times.setdefault("cpu_total", []).append((time.process_time() - c0) * 1e3)
     return {k: float(np.median(v)) for k, v in times.items()}
 
 

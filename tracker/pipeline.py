@@ -90,6 +90,8 @@ class TrackerOptions:
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
     head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head  # a face must be this much nearer than beside the head
+    skin_refresh: int = 0  # frames between re-learning the skin colours from the face (0: never)
+    skin_refresh_min: float = 0.7  # ...while the head matches at least this well
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
@@ -121,7 +123,7 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
-            tip_weight=0.0, head_top_weight=0.0,
+            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0,
             body=replace(BodyOptions(), arm_learning=False), name="paper")
 
 
@@ -285,6 +287,9 @@ class Tracker:
         tm["face"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         skin = tips = None
+        if (self.head.active and o.skin_refresh > 0 and self._frames % o.skin_refresh == 0
+                and self.head.state.score >= o.skin_refresh_min):
+            self._refresh_skin(col)
         if self.head.active and self._skin_lut is not None:
             skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self._face_box(), bins,
                                          self.head.state.initial)
@@ -518,6 +523,17 @@ class Tracker:
     def _hand_half(self) -> float:
         b = self._face_box()
         return self.options.hand_size * (b[2] if b is not None else 20.0)
+
+    def _refresh_skin(self, col: np.ndarray) -> None:
+        """Re-learn the skin colours from the tracked face (lighting and white balance drift)."""
+        fb = self._face_box()
+        if fb is None:
+            return
+        inv = 1.0 / self.scale
+        m = SkinModel.from_face(col, _box_to_full(fb, inv), self.options.skin)
+        if m is not None:
+            self.skin = m
+            self._skin_lut = m.lut(self.options.histogram.lut_bits)
 
     def _on_face(self, trk, hb, depth_w) -> str:
         """'' (not on the face), 'front' (on the face's box but nearer the camera) or 'merged'

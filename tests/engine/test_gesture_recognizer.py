@@ -359,3 +359,15 @@ def test_spread_then_pinch_then_clap_after_rests_all_fire():
     s.move(1.2, **at(-0.02)).hold(1.2)
     events, _ = run(s, noise=0.004)
     assert names(events) == [("spread", "both"), ("pinch", "both"), ("clap", "both")]
+
+
+def test_a_torso_reported_at_the_neck_is_replaced_below_the_head():
+    """A tracker that puts the torso 0.16 m under the head (the neck) must not stop engaging."""
+    s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+    rec = GestureRecognizer()
+    events = []
+    for smp in s.samples(0.004, np.random.default_rng(8)):
+        j = dict(smp.joints)
+        j["torso"] = j["head"] + np.array([0.0, 0.16, 0.0])
+        events += rec.process_sample(BodySample(smp.frame_index, smp.t, True, j))
+    assert names(events) == [("swipe_left", "right")] and rec.engaged

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..types import GestureEvent, TrackResult
-from .body import BodySample, to_user
+from .body import UP, BodySample, to_user
 from .filters import OneEuroFilter
 from .options import HANDS, GestureOptions
 
@@ -306,6 +306,13 @@ class GestureRecognizer:
         o = self.options
         self.transitions = []
         torso, head = s.get("torso"), s.get("head")
+        if torso is not None and head is not None and (
+                float(to_user(head - torso)[1]) < o.torso_min_below_head):
+            # implausibly close to the head (a tracker placing it at the neck): the torso's
+            # centre is taken to be torso_below_head under the head, in line with the torso
+            torso = torso.copy()
+            torso[1] = head[1] - o.torso_below_head * UP[1]
+            s = BodySample(s.frame_index, s.t, s.person, {**s.joints, "torso": torso})
         if not s.person:
             if self._lost_since is None:
                 self._lost_since = s.t

@@ -611,9 +611,12 @@ class GestureRecognizer:
             else:
                 if pend is not None:
                     out.append(self._fire_two(s, pend))
+                # when the distance last rested near its extreme: the motion's start
+                seg = sign * d[first:-1]
+                began = times[first + latest_start(-seg, o.settle_distance)]
                 returning = (self._two_last == _OPPOSITE[name]
                              or (name == "spread" and self._two_last == "clap")) and (
-                    times[first + k] - self._two_last_t < o.return_window_s)
+                    began - self._two_last_t < o.return_window_s)
                 cur["suppressed"] = bool(returning)
             self._two_cur = cur
             self._start_two(None)

@@ -65,7 +65,7 @@ class GestureOptions:
     history_s: float = 2.5
     hysteresis: float = 0.5  # a state ends when its measure falls below this fraction
     max_gap_s: float = 0.3  # a hand missing longer than this starts afresh
-    torso_min_below_head: float = 0.35  # a torso closer under the head is implausible ...
+    torso_min_below_head: float = 0.46  # a torso closer under the head than this ...
     torso_below_head: float = 0.46  # ... and is replaced by a point this far under the head
 
     # --- strokes: swipes, push, pull

@@ -62,6 +62,8 @@ class TrackerOptions:
     use_foreground: bool = True
     detect_every: int = 3  # frames between whole-frame face detections (no background yet)
     confirm_detections: int = 2  # consecutive agreeing detections that start the head
+    confirm_detections_mono: int = 4  # the same without depth (no background yet)
+    alive_change: float = 2.0  # grey levels a 16x16 face crop must change by (no depth)
     min_foreground_frac: float = 0.01  # of the image: less foreground means nobody is there
     recover_frames: int = 20
     recover_roi: float = 3.0  # re-detection window around the last head, in head sizes
@@ -175,6 +177,7 @@ class Tracker:
         self.skin: SkinModel | None = None
         self._skin_lut: np.ndarray | None = None
         self._pending: list[FaceDetection] = []
+        self._pending_crops: list[np.ndarray | None] = []
         self._since_detect = 10 ** 6
         self._recover_left = 0
         self._last_head: tuple[float, float, float, float] | None = None  # work px box
@@ -436,11 +439,25 @@ class Tracker:
             if math.hypot(d.centre[0] - p.centre[0], d.centre[1] - p.centre[1]) > 0.5 * d.box[2]:
                 self._pending = []
         self._pending.append(d)
+        # the same place (the first detection's box) in every frame: noise averages out
+        self._pending_crops.append(self._face_crop(col, self._pending[0]))
+        self._pending_crops = self._pending_crops[-len(self._pending):]
         # on the foreground one detection suffices; on a whole frame (no background yet) the
-        # detection must repeat
-        need = 1 if (recovering or fg_ready) else o.confirm_detections
+        # detection must repeat, and without depth to tell a head from a picture it must also
+        # be alive: a face moves (the crops differ), a picture on the wall does not
+        if recovering or fg_ready:
+            need = 1
+        elif depth_w is not None:
+            need = o.confirm_detections
+        else:
+            need = o.confirm_detections_mono
         if len(self._pending) < need:
             return
+        if not (recovering or fg_ready) and depth_w is None:
+            crops = [c for c in self._pending_crops if c is not None]
+            if len(crops) < 2 or max(float(np.mean(np.abs(c - crops[0]))) for c in crops[1:]) \
+                    < o.alive_change:
+                return
         self._start_head(col, small, bins, depth_w, d)
 
     def _on_top(self, det: FaceDetection, fg_w: np.ndarray) -> bool:
@@ -491,6 +508,15 @@ class Tracker:
         width_m = det.box[2] * face / self.calibration.fx  # a human face's physical size
         lo, hi = self.options.face_width_m
         return lo <= width_m <= hi
+
+    @staticmethod
+    def _face_crop(col: np.ndarray, d: FaceDetection) -> np.ndarray | None:
+        x, y, w, h = (int(round(v)) for v in d.box)
+        c = col[max(0, y):max(0, y + h), max(0, x):max(0, x + w)]
+        if c.size == 0:
+            return None
+        g = cv2.cvtColor(c, cv2.COLOR_BGR2GRAY)
+        return cv2.resize(g, (16, 16), interpolation=cv2.INTER_AREA).astype(np.float32)
 
     def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
         s = self.scale

@@ -76,16 +76,17 @@ def test_empty_scene_reports_no_person():
 def test_reset_relearn_and_update_options(portrait):
     cal = Calibration.from_fov("mono", 640, 480, 60.0)
     tr = Tracker(cal, TrackerOptions(), seed=0)
-    for k in range(8):
-        r = tr.process(Frame(k, k / 30, portrait))
+    # one camera, no background yet: the face must be alive (it moves), not a picture
+    for k in range(20):
+        r = tr.process(Frame(k, k / 30, _shifted(portrait, 2 * (k % 4))))
     assert r.joints["head"] is not None
     tr.reset()
     assert tr.status == Status.NO_PERSON and not tr.head.active
     tr.relearn_background()
     tr.update_options(TrackerOptions.paper())
     assert tr.options.name == "paper"
-    for k in range(8):
-        r = tr.process(Frame(k, k / 30, portrait))
+    for k in range(20):
+        r = tr.process(Frame(k, k / 30, _shifted(portrait, 2 * (k % 4))))
     assert r.joints["head"] is not None
     # the display fields the GUI draws
     head = [t for t in r.targets if t.name == "head"][0]

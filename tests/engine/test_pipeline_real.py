@@ -52,6 +52,7 @@ def test_head_stays_on_the_head_while_the_person_turns_round(shared_data, kind):
     assert r.status in (Status.TRACKING, Status.INITIALISING)
 
 
+@pytest.mark.slow
 def test_real_face_video_agrees_with_independent_detections(shared_data):
     path = shared_data / "face_video_and_photos_face_recognition" / "short_hamilton_clip.mp4"
     src = open_source(f"video:{path}")

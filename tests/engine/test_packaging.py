@@ -100,10 +100,13 @@ def _deps_key(whl: Path) -> str:
 
 
 @pytest.fixture(scope="module")
-def venv(dist, request) -> Path:
+def venv(dist, request, tmp_path_factory) -> Path:
     """A clean venv with the wheel installed (and nothing from the repository)."""
     whl = _one(dist, "bodydesk-*.whl")
-    cache = Path(request.config.cache.mkdir("bodydesk-clean-venv"))
+    if getattr(request.config, "cache", None) is not None:
+        cache = Path(request.config.cache.mkdir("bodydesk-clean-venv"))
+    else:  # pytest -p no:cacheprovider: build it afresh in this run's temporary folder
+        cache = tmp_path_factory.mktemp("bodydesk-clean-venv")
     env_dir = cache / _deps_key(whl)
     py = env_dir / "bin" / "python"
     base = getattr(sys, "_base_executable", None) or shutil.which("python3")

@@ -42,17 +42,19 @@ def test_looped_frames_keep_counting_and_share_arrays(tiny_clip):
 
 
 def test_a_leak_is_seen(tiny_clip):
-    """The measurement can fail: a stand-in engine keeping 200 kB a frame shows up (the fit sees
-    100-200 MB/1000, as the allocator first reuses memory freed earlier)."""
+    """The measurement can fail: a stand-in engine keeping 2 MB a frame shows up (2000 MB/1000
+    in theory; the allocator first reuses memory that earlier tests freed, so the fit can see
+    less, but never near zero once the leak outgrows that pool)."""
     kept = []
 
     def leaky(frame):
-        kept.append(np.ones(200_000 // 8))  # touched, so resident
+        kept.append(np.ones(2_000_000 // 8))  # touched, so resident
         return None
 
     rep = soak(SoakOptions(frames=600, warmup=100, sample_every=25), process=leaky,
                frames=tiny_clip, calibration=None)
-    assert 50.0 < rep.slope_mb_per_1000 < 260.0, rep.summary()
+    kept.clear()
+    assert 300.0 < rep.slope_mb_per_1000 < 2600.0, rep.summary()
 
 
 @pytest.mark.slow

@@ -32,11 +32,7 @@ PY = sys.executable
 #: modules whose import alone is a red flag for files from elsewhere
 FORBIDDEN_IMPORTS = {"pickle", "cPickle", "dill", "shelve", "marshal", "yaml", "joblib"}
 #: known, reviewed exceptions: (file, function) -> why (see docs/security.md, "known weak spots")
-ALLOWED_IMPORTS = {
-    # `bodydesk bench --cache DIR` keeps its own renders as pickles in a folder the user names;
-    # never a file received from someone else. To be replaced by a recording folder.
-    ("tracker/commands/bench.py", "render"): "pickle",
-}
+ALLOWED_IMPORTS: dict[tuple[str, str], str] = {}
 #: calls that may run a program; each allowed use is listed with why
 ALLOWED_SUBPROCESS = {
     ("tracker/gestures/actions.py", "_spawn"),  # a profile's shell action: an argv list, no shell

@@ -63,19 +63,22 @@ def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: boo
            cache: str | None = None):
     """Frames and ground truth of one synthetic scenario, in memory.
 
-    With ``cache`` (a folder), a rendering is kept there and reused by later runs (renders are
-    deterministic for a scenario, kind, frame count and seed)."""
-    import pickle
+    With ``cache`` (a folder), a rendering is kept there as a recording folder (the project's own
+    validated format: no pickle) and reused by later runs (renders are deterministic for a
+    scenario, kind, frame count and seed)."""
     from pathlib import Path
 
+    from ..recording import RecordingReader, RecordingWriter
     from ..synth import SyntheticSource
 
     path = None
     if cache:
-        path = Path(cache) / f"{scenario}{'_p' if present else ''}_{kind}_{frames}_{seed}.pkl"
-        if path.is_file():
-            with open(path, "rb") as fh:
-                return pickle.load(fh)
+        path = Path(cache) / f"{scenario}{'_p' if present else ''}_{kind}_{frames}_{seed}"
+        if (path / "meta.json").is_file() and (path / ".complete").is_file():
+            rec = RecordingReader(path)
+            out = [rec.frame(i) for i in range(len(rec))]
+            gt = rec.ground_truth() or []
+            return rec.calibration, out, gt, rec.gestures(), float(rec.fps)
 
     src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed, present=present)
     out = []
@@ -91,10 +94,12 @@ def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: boo
     src.close()
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        with open(tmp, "wb") as fh:
-            pickle.dump((cal, out, gt, labels, fps), fh, protocol=5)
-        os.replace(tmp, path)
+        with RecordingWriter(path, kind, cal, fps, overwrite=True) as w:
+            for f, g in zip(out, gt):
+                w.write(f, g)
+            if labels:
+                w.write_gestures(labels)
+        (path / ".complete").touch()
     return cal, out, gt, labels, fps
 
 

@@ -229,6 +229,13 @@ def run_wizard(args) -> int:
         raise InputError(f"the calibration wizard needs the Python package {exc.name}; run "
                          "'make setup' (or pip install bodydesk), or calibrate offline with "
                          "--left/--right") from None
+    spec = args.wizard_source or getattr(args, "source", None)
+    if spec:
+        # a source that cannot be opened at all is a user error of the command: say so and exit
+        # non-zero before a window opens (faults after the start show inside the wizard)
+        from tracker.calibration.feed import open_feed
+
+        open_feed(spec).close()
     from app.calibration import run_wizard_app
 
     board = None
@@ -236,8 +243,7 @@ def run_wizard(args) -> int:
         from tracker.calibration import BoardSpec
 
         board = BoardSpec.parse(args.board, args.square or 0.025, args.charuco, args.marker)
-    return run_wizard_app(source_spec=args.wizard_source or getattr(args, "source", None),
-                          board=board)
+    return run_wizard_app(source_spec=spec, board=board)
 
 
 def run(args) -> int:

@@ -160,6 +160,15 @@ class _LiveSource(Source):
                               f"{self._size[1]} to {w}x{h} mid-stream (another program may have "
                               f"changed the camera's mode); reopen the source")
 
+    def _grab_single(self, first: bool) -> tuple[np.ndarray, float]:
+        """One image (BGR) and its timestamp from a one-device source (camera, side-by-side)."""
+        timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
+        imgs, t, oks, _ = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
+        if not oks[0] or imgs[0] is None:
+            raise DeviceError(f"{self.name}: the camera stopped delivering frames (unplugged?); "
+                              f"plug it in again and reopen the source")
+        return _bgr(imgs[0], self.name), t
+
     def _capture(self, first: bool) -> Frame:
         raise NotImplementedError
 
@@ -246,12 +255,7 @@ class CameraSource(_LiveSource):
                                live=True, frames=None, fps=dev.fps)
 
     def _capture(self, first: bool) -> Frame:
-        timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
-        imgs, t, oks, _ = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
-        if not oks[0] or imgs[0] is None:
-            raise DeviceError(f"{self.name}: the camera stopped delivering frames (unplugged?); "
-                              f"plug it in again and reopen the source")
-        img = _bgr(imgs[0], self.name)
+        img, t = self._grab_single(first)
         self._check_size(img.shape[1], img.shape[0], self.name)
         f = Frame(index=self._index, t=t, color=img)
         self._index += 1
@@ -338,12 +342,7 @@ class SideBySideSource(_LiveSource):
                                live=True, frames=None, fps=dev.fps)
 
     def _capture(self, first: bool) -> Frame:
-        timeout = self.opts.first_frame_timeout_s if first else self.opts.read_timeout_s
-        imgs, t, oks, _ = self._call(lambda: _grab_retrieve(self._devices), timeout, self.name)
-        if not oks[0] or imgs[0] is None:
-            raise DeviceError(f"{self.name}: the camera stopped delivering frames (unplugged?); "
-                              f"plug it in again and reopen the source")
-        img = _bgr(imgs[0], self.name)
+        img, t = self._grab_single(first)
         h, w = img.shape[:2]
         if w % 2:
             raise DeviceError(f"{self.name}: a side-by-side frame must have an even width, got "

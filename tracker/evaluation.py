@@ -109,16 +109,7 @@ class Predictions:
             else:
                 items = [obj]
             for d in items:
-                try:
-                    parsed = _parse_line(d)
-                except ValueError as exc:
-                    raise InputError(f"{source}: line {n}: {exc}") from None
-                if isinstance(parsed, PredFrame):
-                    if parsed.frame in frames:
-                        raise InputError(f"{source}: line {n}: frame {parsed.frame} appears twice")
-                    frames[parsed.frame] = parsed
-                else:
-                    gestures.append(parsed)
+                _collect(d, f"{source}: line {n}", frames, gestures)
         gestures.sort(key=lambda g: g.frame)
         return Predictions(frames=frames, gestures=tuple(gestures), source=source)
 
@@ -143,6 +134,21 @@ def _frame_index(d: Mapping, what: str = "'frame'") -> int:
     if isinstance(f, bool) or not isinstance(f, int) or f < 0:
         raise ValueError(f"{what} must be a non-negative whole number, got {f!r}")
     return f
+
+
+def _collect(d, where: str, frames: dict, gestures: list) -> None:
+    """Parse one output-contract object into ``frames`` (by frame index) or ``gestures``;
+    ``where`` ("FILE: line N") starts the message of an InputError."""
+    try:
+        parsed = _parse_line(d)
+    except ValueError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    if isinstance(parsed, PredFrame):
+        if parsed.frame in frames:
+            raise InputError(f"{where}: frame {parsed.frame} appears twice")
+        frames[parsed.frame] = parsed
+    else:
+        gestures.append(parsed)
 
 
 def _parse_line(d: Any) -> PredFrame | PredGesture:
@@ -203,16 +209,7 @@ def load_predictions(path: str | os.PathLike) -> Predictions:
             d = json.loads(line)
         except json.JSONDecodeError as exc:
             raise InputError(f"{p}: line {n} is not valid JSON ({exc.msg})") from None
-        try:
-            parsed = _parse_line(d)
-        except ValueError as exc:
-            raise InputError(f"{p}: line {n}: {exc}") from None
-        if isinstance(parsed, PredFrame):
-            if parsed.frame in frames:
-                raise InputError(f"{p}: line {n}: frame {parsed.frame} appears twice")
-            frames[parsed.frame] = parsed
-        else:
-            gestures.append(parsed)
+        _collect(d, f"{p}: line {n}", frames, gestures)
     if not frames and not gestures:
         raise InputError(f"{p}: no predictions in the file (expected JSON lines from "
                          f"'bodydesk track')")

@@ -159,7 +159,10 @@ class Tracker:
 
         self.options = options
         cal = self.calibration
-        self.rng = np.random.default_rng(self.seed)
+        # one generator per consumer (K-means, head, each hand), all from the tracker's seed:
+        # a change in how many numbers one of them draws does not reshuffle the others'
+        head_ss, left_ss, right_ss, find_ss = np.random.SeedSequence(self.seed).spawn(4)
+        self.rng = np.random.default_rng(find_ss)
         self.W, self.H = cal.width, cal.height
         self.scale = min(1.0, options.work_width / float(self.W))
         self.ww = max(1, int(round(self.W * self.scale)))
@@ -170,10 +173,11 @@ class Tracker:
                     and cal.kind != "mono"), self.W, self.H) if options.use_foreground else None
         self.face = FaceDetector(options.face)
         self.finder = HandFinder(options.hand_finder, options.skin)
-        self.head = HeadTracker(options.head, options.histogram, self.rng)
-        self.hands = {"left_hand": HandTracker("left", options.hand, options.histogram, self.rng),
+        self.head = HeadTracker(options.head, options.histogram, np.random.default_rng(head_ss))
+        self.hands = {"left_hand": HandTracker("left", options.hand, options.histogram,
+                                               np.random.default_rng(left_ss)),
                       "right_hand": HandTracker("right", options.hand, options.histogram,
-                                                self.rng)}
+                                                np.random.default_rng(right_ss))}
         self.body = BodyModel(cal, options.body)
         self._thumb: np.ndarray | None = None
         self._reset_state()

@@ -116,8 +116,27 @@ class BodyOptions:
     elbow_prior_weight: float = 0.15  # the prior's share of a candidate's score
     elbow_smooth_weight: float = 0.15  # nearness to the last elbow's share
     elbow_min_contrast: float = 0.08  # the image decides only if the best beats the worst by this
+    # --- one camera (no depth): the person's distance from body measurements
     mono_confidence: float = 0.4
-    hand_forward_m: float = 0.15
+    # the head's silhouette breadth: head breadth (maximum, above the ears) about 0.155 m for
+    # adults (ANSUR: men ~15.7 cm, women ~15.0 cm) plus hair; the silhouette's widest rows
+    # measured 0.18 m on the real Kinect recording's person masks, 0.165 m in the studio
+    head_silhouette_m: float = 0.17
+    mono_silhouette: bool = True  # the head's distance from its silhouette's breadth
+    # the rows measured: from the silhouette's top (vertex, hair) down, these many expected
+    # head breadths (the head is widest above the ears, about half a breadth below the
+    # vertex); around the head point (+- head_rows) when no top is found
+    head_rows_from_top: tuple[float, float] = (0.4, 0.8)
+    head_rows: float = 0.2
+    mono_gate: float = 1.6  # a silhouette breadth this factor off the face box's is not the head
+    # a silhouette distance this far (relative) from the current one is a hand or an arm at
+    # the head, not the person moving (unless it persists for distance_history frames)
+    mono_jump: float = 0.2
+    distance_history: int = 45  # frames of silhouette distances whose median is the head's
+    distance_min_samples: int = 5
+    # hands: this far in front of their shoulder, on the ray through the tracked hand point,
+    # clamped to the arm's reach around the shoulder
+    hand_forward_m: float = 0.10
     size_history: int = 60
 
     @staticmethod
@@ -134,6 +153,10 @@ class BodyOptions:
             raise ValueError("BodyOptions: stature_m must be > 0")
         if not 0 < self.arm_quantile <= 1:
             raise ValueError("BodyOptions.arm_quantile lies in (0, 1]")
+        if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
+                or self.distance_history < 1 or self.distance_min_samples < 1:
+            raise ValueError("BodyOptions: head_silhouette_m and head_rows > 0, mono_gate >= 1, "
+                             "distance_history and distance_min_samples >= 1")
         if self.arm_max_growth < 1:
             raise ValueError("BodyOptions.arm_max_growth must be >= 1")
         if self.elbow_candidates < 4 or self.elbow_bone_samples < 1 \
@@ -311,6 +334,11 @@ class BodyModel:
         self._last_elbow: dict[str, np.ndarray | None] = {s: None for s in SIDES}
         self._images: BodyImages | None = None
         self._k: float | None = None  # size_factor's value until a reach is added
+        # one camera: the face detection the head was started from, and the head distances
+        # measured from its silhouette since
+        self._det_px: float | None = None
+        self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
+        self._mono_rejected = 0
 
     def observe(self, depth: np.ndarray | None, foreground: np.ndarray | None,
                 scale: float = 1.0) -> None:
@@ -326,6 +354,9 @@ class BodyModel:
         self._last_elbow = {s: None for s in SIDES}
         self._images = None
         self._k = None
+        self._det_px = None
+        self._mono_z.clear()
+        self._mono_rejected = 0
 
     def face_width_m(self) -> float:
         return float(np.median(self._face_w)) if self._face_w else self.options.face_width_m
@@ -363,6 +394,102 @@ class BodyModel:
 
     def _point(self, uv, z):
         return self.cal.backproject(np.array([uv], float), z)[0]
+
+    # ------------------------------------------------------------------ one camera
+    def _mono_distance(self, head: PartObservation, images: BodyImages | None,
+                       face_px: float | None) -> float:
+        """The head centre's distance (m) without depth. The face box's width (the Haar
+        detection the head tracker started from, ``face_px``; else the tracked box) is taken
+        as ``face_width_m``; the head's silhouette breadth in the foreground, where it is
+        measured and within ``mono_gate`` of that, as ``head_silhouette_m`` - a body
+        measurement, unlike the tracked box (which drifts without depth) or the detector's
+        framing (which varies with the face and the detector). The silhouette distances of
+        the last ``distance_history`` frames are combined by their median; a new detection
+        (another acquisition) starts them again."""
+        o = self.options
+        fx = self.cal.fx
+        if face_px is not None and face_px > 0:
+            if face_px != self._det_px:
+                self._det_px = float(face_px)
+                self._mono_z.clear()
+            det = float(face_px)
+        else:
+            det = head.width_px
+        z_det = fx * self.face_width_m() / max(det, 1.0) + o.head_behind_m
+        if o.mono_silhouette and images is not None and images.foreground is not None \
+                and images.usable:
+            now = (float(np.median(self._mono_z))
+                   if len(self._mono_z) >= o.distance_min_samples else None)
+            w = self._head_breadth_px(images, head.uv, fx * o.head_silhouette_m / (now or z_det))
+            if w is not None:
+                z = fx * o.head_silhouette_m / w
+                if z_det / o.mono_gate <= z <= z_det * o.mono_gate:
+                    if now is None or abs(z - now) <= o.mono_jump * now:
+                        self._mono_z.append(z)
+                        self._mono_rejected = 0
+                    else:
+                        self._mono_rejected += 1
+                        if self._mono_rejected >= o.distance_history:  # they moved
+                            self._mono_z.clear()
+                            self._mono_rejected = 0
+        if len(self._mono_z) >= o.distance_min_samples:
+            return float(np.median(self._mono_z))
+        return z_det
+
+    def _head_breadth_px(self, images: BodyImages, uv, expect_px: float) -> float | None:
+        """The head's breadth (full-resolution px) in the foreground: the median, over the
+        rows ``head_rows_from_top`` expected breadths below the silhouette's top in the head's
+        column (else within ``head_rows`` of the head point), of the run of foreground
+        containing the head's column; None when fewer than half those rows have the head's
+        column on the foreground."""
+        o = self.options
+        k = images.scale
+        h, w = images.shape
+        fg = images.foreground
+        u, v = uv[0] * k, uv[1] * k
+        e = expect_px * k
+        col = int(round(u))
+        if not 0 <= col < w:
+            return None
+        # the silhouette's top: up the head's column from the head point, the last
+        # foreground row before two without (searched up to one breadth)
+        vi = int(np.clip(round(v), 0, h - 1))
+        top = None
+        r_up = max(vi - int(round(e)), 0)
+        up = fg[r_up:vi + 1, col][::-1]
+        gap = ~up[:-1] & ~up[1:]
+        if up.size > 2 and up[0] and gap.any():
+            top = vi - int(np.argmax(gap))
+        if top is not None:
+            r0 = top + int(round(o.head_rows_from_top[0] * e))
+            r1 = top + int(round(o.head_rows_from_top[1] * e)) + 1
+        else:
+            band = max(1, int(round(o.head_rows * e)))
+            r0, r1 = int(round(v)) - band, int(round(v)) + band + 1
+        r0, r1 = max(r0, 0), min(r1, h)
+        if r1 <= r0:
+            return None
+        left, right = run_extent(fg[r0:r1], col)
+        width = right - left - 1
+        ok = width > 0
+        if ok.sum() * 2 < (r1 - r0):
+            return None
+        return float(np.median(width[ok])) / k
+
+    def _reach_depth(self, uv, shoulder: np.ndarray, reach: float, prefer: float) -> float:
+        """A hand's depth without depth: ``prefer`` clamped to the stretch of the hand's ray
+        (through ``uv``) that lies within ``reach`` of the shoulder; the ray's point nearest
+        the shoulder when none does (the hand then looks farther out than an arm: its place
+        or the person's scale is wrong, and the arm is put straight towards it)."""
+        d = self.cal.backproject(np.array([uv], float), 1.0)[0]  # the ray at z = 1
+        dd = float(d @ d)
+        ds = float(d @ shoulder)
+        disc = ds * ds - dd * (float(shoulder @ shoulder) - reach * reach)
+        if disc <= 0:
+            return max(ds / dd, 1e-3)
+        r = disc ** 0.5
+        lo, hi = (ds - r) / dd, (ds + r) / dd
+        return float(min(max(prefer, lo, 1e-3), hi))
 
     # ------------------------------------------------------------------ trunk from images
     def _region(self, images: BodyImages, centre: np.ndarray, half_w_m: float, half_h_m: float):
@@ -596,8 +723,12 @@ class BodyModel:
 
     # ------------------------------------------------------------------ per frame
     def process(self, head: PartObservation | None, left: PartObservation | None,
-                right: PartObservation | None,
-                images: BodyImages | None = None) -> dict[str, tuple | None]:
+                right: PartObservation | None, images: BodyImages | None = None,
+                face_px: float | None = None) -> dict[str, tuple | None]:
+        """The eight control points. ``images``: this frame's working depth and foreground
+        (default: what :meth:`observe` handed over); ``face_px``: the width (full-resolution
+        px) of the face detection the head tracker was started from (one camera: the
+        distance's fallback and the silhouette's gate)."""
         o = self.options
         if images is None:
             images, self._images = self._images, None
@@ -615,8 +746,7 @@ class BodyModel:
             return out
         mono = head.depth is None
         if mono:
-            w_m = self.face_width_m()
-            z_face = self.cal.fx * w_m / max(head.width_px, 1.0)
+            z_face = self._mono_distance(head, images, face_px) - o.head_behind_m
         else:
             z_face = head.depth
             if head.width_px > 0:
@@ -681,7 +811,15 @@ class BodyModel:
                 self._last_elbow[side] = None
                 continue
             if part.depth is None:
-                z_hand = z_head - o.hand_forward_m
+                prefer = float(sh[2]) - o.hand_forward_m
+                # a hand seen over the trunk (within the chest's breadth, between the
+                # shoulders' line and the hips) is in front of the chest, not inside it
+                ray = self.cal.backproject(np.array([part.uv], float), float(torso[2]))[0]
+                if abs(ray[0] - torso[0]) <= o.chest_half_width_h * H \
+                        and sh_y <= ray[1] <= torso[1] + (torso[1] - sh_y):
+                    prefer = min(prefer, float(torso[2]) - o.torso_behind_m
+                                 - o.hand_behind_m)
+                z_hand = self._reach_depth(part.uv, sh, upper + fore, prefer)
                 hc = part.confidence * o.mono_confidence
             else:
                 z_hand = part.depth + o.hand_behind_m

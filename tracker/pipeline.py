@@ -847,7 +847,8 @@ class Tracker:
                 parts[h] = PartObservation((g[0] * inv, g[1] * inv), g[2] if have_depth else None,
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)
-        res = self.body.process(head, parts["left_hand"], parts["right_hand"])
+        res = self.body.process(head, parts["left_hand"], parts["right_hand"],
+                                face_px=2 * hs.ref_half[0] * inv / o.head_box_w)  # its Haar face
         for name, r in res.items():
             if r is None:
                 continue

@@ -52,6 +52,7 @@ __all__ = [
     "ForegroundOptions",
     "ForegroundResult",
     "Foreground",
+    "PreparedInput",
     "color_features",
     "color_deviation",
     "depth_decision",
@@ -245,6 +246,18 @@ class ForegroundResult:
         if self.depth_small is None:
             return None
         return _nearest_up(self.depth_small, (self.mask.shape[1], self.mask.shape[0]))
+
+
+@dataclass(frozen=True)
+class PreparedInput:
+    """:meth:`Foreground.prepare`'s result: one frame at the processing size. ``x``: float32
+    BGR; ``z``: float32 metres with NaN unknown, ``None`` without (usable) depth; ``size``: the
+    input frame's (width, height); ``ms``: what preparing it cost."""
+
+    x: np.ndarray
+    z: np.ndarray | None
+    size: tuple[int, int]
+    ms: float = 0.0
 
 
 # ---------------------------------------------------------------------------- pure functions
@@ -523,22 +536,19 @@ class Foreground:
         return bgr, self._z_mean.copy()
 
     # ------------------------------------------------------------------ main
-    def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
-                person_hint: np.ndarray | None = None) -> ForegroundResult:
-        """Segment one frame. ``depth_m``: HxW float32 metres registered to colour, NaN unknown
-        (``None`` for colour-only input). ``person_hint``: HxW bool (or at
-        :attr:`processing_size`), where the person is believed to be (never learned into the
-        background; unknown pixels inside it count as foreground when there is no depth)."""
+    def prepare(self, color_bgr: np.ndarray, depth_m: np.ndarray | None) -> "PreparedInput":
+        """The part of :meth:`process` that depends on the frame alone (no model state):
+        validation, the colour image and the depth map at the processing size. Thread-safe
+        (it reads only the stage's sizes and options), so it can run ahead of the model in
+        another thread (:mod:`tracker.pipelined`); pass the result to :meth:`process`."""
         o = self.options
         t0 = time.perf_counter()
-        times: dict[str, float] = {}
         H, W = self.height, self.width
         color_bgr = np.asarray(color_bgr)
         if color_bgr.shape != (H, W, 3) or color_bgr.dtype != np.uint8:
             raise InputError(f"foreground: expected a {W}x{H} 8-bit BGR colour image, got shape "
                              f"{color_bgr.shape} {color_bgr.dtype}; check the source's size")
         use_depth = o.use_depth and depth_m is not None
-        use_color = o.use_color or not use_depth
         size = (self.pw, self.ph)
         small_full = (self.pw, self.ph) == (W, H)
         x = self._downsample(color_bgr).astype(np.float32)
@@ -554,8 +564,32 @@ class Foreground:
             z[~finite] = np.nan
             if finite.mean() < o.min_depth_fraction:  # depth dropped out: colour decides
                 z = None
-                use_depth = False
-                use_color = True
+        return PreparedInput(x=x, z=z, size=(W, H), ms=(time.perf_counter() - t0) * 1e3)
+
+    def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
+                person_hint: np.ndarray | None = None,
+                prepared: "PreparedInput | None" = None) -> ForegroundResult:
+        """Segment one frame. ``depth_m``: HxW float32 metres registered to colour, NaN unknown
+        (``None`` for colour-only input). ``person_hint``: HxW bool (or at
+        :attr:`processing_size`), where the person is believed to be (never learned into the
+        background; unknown pixels inside it count as foreground when there is no depth).
+        ``prepared``: :meth:`prepare`'s result for this same frame (then ``color_bgr`` and
+        ``depth_m`` are not read again)."""
+        o = self.options
+        times: dict[str, float] = {}
+        H, W = self.height, self.width
+        if prepared is None:
+            prepared = self.prepare(color_bgr, depth_m)
+        elif prepared.size != (W, H):
+            raise InputError(f"foreground: prepared input is for {prepared.size[0]}x"
+                             f"{prepared.size[1]} frames, the stage for {W}x{H}")
+        # the clock starts at the preparation's (which may have run elsewhere, earlier)
+        t0 = time.perf_counter() - prepared.ms * 1e-3
+        x, z = prepared.x, prepared.z
+        use_depth = z is not None
+        use_color = o.use_color or not use_depth
+        size = (self.pw, self.ph)
+        small_full = (self.pw, self.ph) == (W, H)
         hint = None
         if person_hint is not None:
             ph = np.asarray(person_hint)

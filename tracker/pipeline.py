@@ -143,6 +143,44 @@ def _box_to_full(box, inv: float) -> tuple[float, float, float, float]:
     return tuple(float(v) * inv for v in box)  # type: ignore[return-value]
 
 
+def _thumbnail(small: np.ndarray) -> np.ndarray | None:
+    """A frame's 40x30 grey thumbnail, zero-mean and unit-length (``None`` when flat), for the
+    shot-cut test (:meth:`Tracker._shot_cut`)."""
+    g = cv2.resize(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY), (40, 30),
+                   interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
+    g -= g.mean()
+    n = float(np.linalg.norm(g))
+    return g / n if n > 1e-3 else None
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedFrame:
+    """:meth:`Tracker.prepare`'s result: the work on one frame that needs no tracker state.
+
+    Made in one thread and then only read by the one that tracks (``process``), so its
+    arrays are not copied. ``made_for`` holds the options and the stage objects it was made
+    with; ``process`` prepares the frame again when they have been replaced since."""
+
+    frame: Frame
+    made_for: tuple
+    depth_m: np.ndarray | None
+    message: str
+    small: np.ndarray
+    dark: bool  # black or saturated: the frame is skipped
+    thumb: np.ndarray | None
+    depth_w: np.ndarray | None
+    fg_input: object | None  # tracker.foreground.PreparedInput
+    fg_error: str
+    index: np.ndarray | None
+    timings_ms: dict
+
+    def fits(self, tracker: "Tracker", frame: Frame) -> bool:
+        """Made from ``frame`` with ``tracker``'s current options and stages."""
+        return self.frame is frame and all(
+            a is b for a, b in zip(self.made_for, (tracker.options, tracker.depth_stage,
+                                                   tracker.foreground)))
+
+
 class Tracker:
     """``process(frame) -> TrackResult``; ``reset()``, ``relearn_background()``,
     ``update_options(options)``. Not thread-safe: drive it from one thread."""
@@ -202,6 +240,7 @@ class Tracker:
         self._notip = {h: 0 for h in HANDS}
         self._good: dict[str, tuple | None] = {h: None for h in HANDS}  # last place on skin
         self._held = {h: 0 for h in HANDS}  # frames since then
+        self._palm: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._crossed = 0
         self._pair_seen = False  # both hands seen uncrossed since the last naming by position
         self._frames = 0
@@ -229,17 +268,20 @@ class Tracker:
                            depth_m=depth_m, foreground=fg, timings_ms=timings or {},
                            message=message)
 
-    def process(self, frame: Frame) -> TrackResult:
-        t_start = time.perf_counter()
-        tm: dict[str, float] = {}
+    def prepare(self, frame: Frame) -> "PreparedFrame | None":
+        """The work on ``frame`` that depends on the frame alone, not on the tracker's state:
+        depth, the working-size image and its shot-cut thumbnail, the depth at the working
+        size, the foreground stage's inputs and the colour index. ``process(frame, prepared)``
+        returns the same result as ``process(frame)``; so this may run in another thread while
+        the previous frame is processed (:mod:`tracker.pipelined`), one call at a time (the
+        stereo matcher is not thread-safe). ``None`` for a frame without a BGR colour image of
+        the calibration's size (``process`` reports it)."""
         col = getattr(frame, "color", None)
         if (col is None or not isinstance(col, np.ndarray) or col.ndim != 3 or col.shape[2] != 3
-                or col.dtype != np.uint8):
-            return self._empty(frame, "frame without a BGR colour image: skipped")
-        if col.shape[1] != self.W or col.shape[0] != self.H:
-            return self._empty(frame, f"frame is {col.shape[1]}x{col.shape[0]} but the "
-                                      f"calibration is {self.W}x{self.H}: skipped")
+                or col.dtype != np.uint8 or col.shape[:2] != (self.H, self.W)):
+            return None
         o = self.options
+        tm: dict[str, float] = {}
         # ---------------- depth
         t0 = time.perf_counter()
         depth_m = None
@@ -254,48 +296,93 @@ class Tracker:
             if depth_m is not None and (depth_m.shape != (self.H, self.W)):
                 depth_m = None
         tm["depth"] = (time.perf_counter() - t0) * 1e3
-        # ---------------- unusable colour
+        # ---------------- unusable colour, working size
         t0 = time.perf_counter()
         small = cv2.resize(col, (self.ww, self.wh), interpolation=cv2.INTER_AREA)
         mean = float(small.mean())
-        if mean < o.dark_frame or mean > o.bright_frame:
-            tm["prepare"] = (time.perf_counter() - t0) * 1e3
+        dark = mean < o.dark_frame or mean > o.bright_frame
+        thumb = depth_w = fg_input = index = None
+        fg_error = ""
+        if not dark:
+            thumb = _thumbnail(small)
+            if depth_m is not None:
+                step = int(round(1.0 / self.scale))
+                dw = depth_m[::step, ::step][: self.wh, : self.ww] if step > 1 else depth_m
+                dw = np.ascontiguousarray(dw)  # sampled many times a frame: no strided copies
+                if dw.shape == (self.wh, self.ww) and np.isfinite(dw).any():
+                    depth_w = dw
+        tm["prepare"] = (time.perf_counter() - t0) * 1e3
+        if not dark:
+            if self.foreground is not None:
+                try:
+                    fg_input = self.foreground.prepare(col, depth_m)
+                except Exception as exc:
+                    fg_error = f"foreground failed: {exc}"
+            t0 = time.perf_counter()
+            index = colour_index(small, o.histogram.lut_bits)
+            tm["index"] = (time.perf_counter() - t0) * 1e3
+        return PreparedFrame(frame=frame, made_for=(self.options, self.depth_stage,
+                                                    self.foreground),
+                             depth_m=depth_m, message=msg, small=small, dark=dark, thumb=thumb,
+                             depth_w=depth_w, fg_input=fg_input, fg_error=fg_error, index=index,
+                             timings_ms=tm)
+
+    def process(self, frame: Frame, prepared: "PreparedFrame | None" = None) -> TrackResult:
+        """Track one frame. ``prepared``: :meth:`prepare`'s result for this frame, made ahead
+        (the result is the same; one made before the options changed is made again)."""
+        t_start = time.perf_counter()
+        tm: dict[str, float] = {}
+        col = getattr(frame, "color", None)
+        if (col is None or not isinstance(col, np.ndarray) or col.ndim != 3 or col.shape[2] != 3
+                or col.dtype != np.uint8):
+            return self._empty(frame, "frame without a BGR colour image: skipped")
+        if col.shape[1] != self.W or col.shape[0] != self.H:
+            return self._empty(frame, f"frame is {col.shape[1]}x{col.shape[0]} but the "
+                                      f"calibration is {self.W}x{self.H}: skipped")
+        o = self.options
+        # ---------------- depth, unusable colour, prepare: the frame alone (see prepare())
+        p = prepared
+        if p is None or not p.fits(self, frame):
+            p = self.prepare(frame)
+        pt = p.timings_ms
+        tm["depth"] = pt["depth"]
+        depth_m, msg, small, depth_w, index = p.depth_m, p.message, p.small, p.depth_w, p.index
+        if p.dark:
+            tm["prepare"] = pt["prepare"]
             return self._empty(frame, "black or saturated frame: skipped", tm, depth_m)
-        if self._shot_cut(small):
+        t0 = time.perf_counter()
+        if self._shot_cut(p.thumb):
             # a video cut to another scene: the background and the person are new
             if self.foreground is not None:
                 self.foreground.relearn()
             self._reset_state()
             msg = "shot cut: background and person forgotten"
-        depth_w = None
-        if depth_m is not None:
-            step = int(round(1.0 / self.scale))
-            dw = depth_m[::step, ::step][: self.wh, : self.ww] if step > 1 else depth_m
-            dw = np.ascontiguousarray(dw)  # sampled many times a frame: no strided copies
-            if dw.shape == (self.wh, self.ww) and np.isfinite(dw).any():
-                depth_w = dw
-        tm["prepare"] = (time.perf_counter() - t0) * 1e3
+        tm["prepare"] = pt["prepare"] + (time.perf_counter() - t0) * 1e3
         # ---------------- foreground
         t0 = time.perf_counter()
         fg_full = None
         fg_ready = False
         if self.foreground is not None:
             hint = self._person_hint()
-            try:
-                fr = self.foreground.process(col, depth_m, person_hint=hint)
-                fg_full, fg_ready = fr.mask, bool(fr.ready)
-            except Exception as exc:
-                msg = f"foreground failed: {exc}"
-        tm["foreground"] = (time.perf_counter() - t0) * 1e3
+            if p.fg_error:
+                msg = p.fg_error
+            else:
+                try:
+                    fr = self.foreground.process(col, depth_m, person_hint=hint,
+                                                 prepared=p.fg_input)
+                    fg_full, fg_ready = fr.mask, bool(fr.ready)
+                except Exception as exc:
+                    msg = f"foreground failed: {exc}"
+        tm["foreground"] = ((time.perf_counter() - t0) * 1e3
+                            + (p.fg_input.ms if p.fg_input is not None else 0.0))
         t0 = time.perf_counter()
         if fg_full is not None and fg_ready:
             fg_w = cv2.resize(fg_full.view(np.uint8), (self.ww, self.wh),
                               interpolation=cv2.INTER_NEAREST).view(bool)
         else:
             fg_w = None
-        index = colour_index(small, o.histogram.lut_bits)
         bins = bin_image(small, o.histogram, fg_w, index)
-        tm["bins"] = (time.perf_counter() - t0) * 1e3
+        tm["bins"] = (time.perf_counter() - t0) * 1e3 + pt["index"]
         # ---------------- supervision
         t0 = time.perf_counter()
         self._frames += 1
@@ -341,14 +428,11 @@ class Tracker:
                            cluster_centres=clusters, timings_ms=tm, message=msg)
 
     # ------------------------------------------------------------------ pieces
-    def _shot_cut(self, small: np.ndarray) -> bool:
-        """True when this frame is unrelated to the previous one (correlation of 40x30 grey
-        thumbnails below ``cut_correlation``; a lighting change keeps the correlation high)."""
-        g = cv2.resize(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY), (40, 30),
-                       interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
-        g -= g.mean()
-        n = float(np.linalg.norm(g))
-        prev, self._thumb = self._thumb, (g / n if n > 1e-3 else None)
+    def _shot_cut(self, thumb: np.ndarray | None) -> bool:
+        """True when this frame is unrelated to the previous one (correlation of their
+        :func:`_thumbnail` below ``cut_correlation``; a lighting change keeps the correlation
+        high)."""
+        prev, self._thumb = self._thumb, thumb
         if prev is None or self._thumb is None:
             return False
         return float(prev @ self._thumb) < self.options.cut_correlation
@@ -700,10 +784,13 @@ class Tracker:
 
             trk.process(bins, depth_w, penalty)
             self._last_hand[name] = tuple(trk.state.estimate[:2])
+            b = trk.box()
+            self._palm[name] = self.finder.palm(self._last_hand[name], max(b[2], b[3]) / 2)
             if self.finder.last_mask is not None:
                 if self._skin_share(trk) >= o.hand_min_skin:
                     st = trk.state
-                    self._good[name] = (float(st.estimate[0]), float(st.estimate[1]),
+                    pt = self._palm[name] or st.estimate[:2]
+                    self._good[name] = (float(pt[0]), float(pt[1]),
                                         st.depth, float(trk.box()[2]), float(st.score))
                     self._held[name] = 0
                 else:
@@ -748,6 +835,8 @@ class Tracker:
                           "right_hand": self._held["left_hand"]}
             self._merge = {"left_hand": self._merge["right_hand"],
                            "right_hand": self._merge["left_hand"]}
+            self._palm = {"left_hand": self._palm["right_hand"],
+                          "right_hand": self._palm["left_hand"]}
             self._notip = {"left_hand": self._notip["right_hand"],
                            "right_hand": self._notip["left_hand"]}
             self._crossed = 0
@@ -785,6 +874,7 @@ class Tracker:
                     self.hands[have].state = None
                     self._good[missing[0]], self._good[have] = self._good[have], None
                     self._held[missing[0]], self._held[have] = self._held[have], 0
+                    self._palm[missing[0]], self._palm[have] = self._palm[have], None
                     self._last_hand[missing[0]] = self._last_hand[have]
                     assign = {have: j}
                     break
@@ -798,6 +888,7 @@ class Tracker:
             self._last_hand[name] = c
             self._merge[name] = 0
             self._held[name] = 0
+            self._palm[name] = None
 
     def _update_status(self) -> None:
         if self.head.active:
@@ -825,6 +916,9 @@ class Tracker:
             e = st.estimate
             b = trk.box()
             u, v = e[0] * inv, e[1] * inv
+            palm = None if is_head else self._palm.get(trk.name)
+            if palm is not None:  # a hand: the palm's centre of its skin (tracker.hands)
+                u, v = palm[0] * inv, palm[1] * inv
             if is_head:
                 v += o.head_uv_offset * b[3] * inv
             conf = float(np.clip(st.score, 0.0, 1.0))

@@ -81,6 +81,11 @@ class HandFinderOptions:
     # ...and a skin region with depth for less than this share of its pixels is a gap seen
     # past the body (depth shadows between the legs, beside the arms), not a hand
     min_depth_share: float = 0.2
+    # the reported hand point is the palm's centre (palm_centre) of the skin region under the
+    # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
+    palm_point: bool = True
+    palm_grow: float = 1.5
+    palm_top: float = 0.8
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -98,6 +103,8 @@ class HandFinderOptions:
                 or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1:
             raise ValueError("HandFinderOptions: neck_below, neck_width >= 0, front_gap_m, "
                              "behind_m > 0")
+        if self.palm_grow < 1 or not 0 < self.palm_top <= 1:
+            raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
 
 
 @dataclass(frozen=True)
@@ -280,6 +287,14 @@ class HandFinder:
             out.append(self._tip(pts, c, hand_half, shoulders))
         return out
 
+    def palm(self, centre: tuple[float, float], half: float) -> tuple[float, float] | None:
+        """The palm's centre of the last skin mask under a hand box (:func:`palm_centre`);
+        ``None`` when off, without a mask or without skin there."""
+        o = self.options
+        if not o.palm_point or self.last_mask is None:
+            return None
+        return palm_centre(self.last_mask, centre, half, o.palm_grow, o.palm_top)
+
     def _tip(self, points: np.ndarray, centre: tuple[float, float], hand_half: float,
              shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
         return arm_tip(points, centre, self.options.tip_length * 2 * hand_half,
@@ -309,6 +324,45 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length
     p = points[cap].mean(axis=0)
     return float(p[0]), float(p[1])
+
+
+def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
+                grow: float = 1.5, top: float = 0.8,
+                min_pixels: int = 4) -> tuple[float, float] | None:
+    """The palm's centre of the skin under a hand box (working pixels), or ``None``.
+
+    In the box ``centre`` +- ``grow * half``, the connected skin region of ``mask`` that
+    covers most of the box's core is taken; its palm is its thickest part: the pixels whose
+    distance to the region's edge (a distance transform) is at least ``top`` times the
+    largest, averaged. Fingers and the wrist are thinner than the palm, so this is the hand's
+    centre, where the skin's centroid lies towards the fingertips (the studio measured the
+    tracked point 7-8 px along the forearm past the true centre at 640 px)."""
+    import cv2
+
+    H, W = mask.shape
+    r = grow * half
+    x0, x1 = int(max(0, math.floor(centre[0] - r))), int(min(W, math.ceil(centre[0] + r) + 1))
+    y0, y1 = int(max(0, math.floor(centre[1] - r))), int(min(H, math.ceil(centre[1] + r) + 1))
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return None
+    crop = np.ascontiguousarray(mask[y0:y1, x0:x1]).view(np.uint8)
+    n, lab = cv2.connectedComponents(crop, connectivity=8)
+    if n < 2:
+        return None
+    # the region that covers most of the box's core (the hand the box is on)
+    cx0, cx1 = int(max(0, centre[0] - half / 2 - x0)), int(max(0, centre[0] + half / 2 - x0 + 1))
+    cy0, cy1 = int(max(0, centre[1] - half / 2 - y0)), int(max(0, centre[1] + half / 2 - y0 + 1))
+    core = lab[cy0:cy1, cx0:cx1]
+    ids = core[core > 0]
+    if ids.size < min_pixels:
+        return None
+    region = lab == int(np.bincount(ids).argmax())
+    # (OpenCV counts no pixel outside the image as an edge: a hand cut by the crop is not thin)
+    dist = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, 5)
+    peak = dist >= top * float(dist.max())
+    ys, xs = np.nonzero(peak)
+    w = dist[ys, xs]
+    return (float(x0 + np.sum(xs * w) / w.sum()), float(y0 + np.sum(ys * w) / w.sum()))
 
 
 def assign_candidates(cands: list[tuple[float, float]], head_x: float,

@@ -117,6 +117,18 @@ class BodyOptions:
     elbow_smooth_weight: float = 0.15  # nearness to the last elbow's share
     elbow_min_contrast: float = 0.08  # the image decides only if the best beats the worst by this
     # --- one camera (no depth): the person's distance from body measurements
+    # --- the hands' depth from the working depth image (stereo's is noisy and its hand
+    # regions take in the forearm and the wall behind): the person's pixels in a box of
+    # hand_box_m around the hand point, within hand_gate_m of the tracker's depth, outliers
+    # beyond hand_mad_k robust deviations from their median dropped, then the nearer
+    # hand_quantile (the hand is the nearest surface there); the tracker's depth when fewer
+    # than hand_min_pixels remain
+    hand_surface: bool = True
+    hand_box_m: float = 0.08
+    hand_gate_m: float = 0.25
+    hand_mad_k: float = 3.0
+    hand_quantile: float = 0.2
+    hand_min_pixels: int = 6
     mono_confidence: float = 0.4
     # the head's silhouette breadth: head breadth (maximum, above the ears) about 0.155 m for
     # adults (ANSUR: men ~15.7 cm, women ~15.0 cm) plus hair; the silhouette's widest rows
@@ -153,6 +165,10 @@ class BodyOptions:
             raise ValueError("BodyOptions: stature_m must be > 0")
         if not 0 < self.arm_quantile <= 1:
             raise ValueError("BodyOptions.arm_quantile lies in (0, 1]")
+        if self.hand_box_m <= 0 or self.hand_gate_m <= 0 or self.hand_mad_k <= 0 \
+                or not 0 <= self.hand_quantile <= 1 or self.hand_min_pixels < 1:
+            raise ValueError("BodyOptions: hand_box_m, hand_gate_m and hand_mad_k > 0, "
+                             "hand_quantile in [0, 1], hand_min_pixels >= 1")
         if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
                 or self.distance_history < 1 or self.distance_min_samples < 1:
             raise ValueError("BodyOptions: head_silhouette_m and head_rows > 0, mono_gate >= 1, "
@@ -394,6 +410,36 @@ class BodyModel:
 
     def _point(self, uv, z):
         return self.cal.backproject(np.array([uv], float), z)[0]
+
+    # ------------------------------------------------------------------ hands
+    def _hand_surface(self, images: BodyImages, uv, z_track: float) -> float:
+        """The hand's surface depth (m) from the working depth image (see ``hand_surface``);
+        ``z_track`` (the hand tracker's depth) when the image does not tell."""
+        o = self.options
+        if images.depth is None:
+            return z_track
+        k = images.scale
+        h, w = images.shape
+        r = max(1, int(round(self.cal.fx * o.hand_box_m / 2 / max(z_track, 1e-3) * k)))
+        u, v = int(round(uv[0] * k)), int(round(uv[1] * k))
+        y0, y1, x0, x1 = max(v - r, 0), min(v + r + 1, h), max(u - r, 0), min(u + r + 1, w)
+        if y1 <= y0 or x1 <= x0:
+            return z_track
+        z = images.depth[y0:y1, x0:x1]
+        with np.errstate(invalid="ignore"):
+            keep = np.abs(z - z_track) <= o.hand_gate_m  # False for NaN (holes)
+        if images.foreground is not None:
+            keep &= images.foreground[y0:y1, x0:x1]
+        vals = z[keep]
+        if vals.size < o.hand_min_pixels:
+            return z_track
+        med = float(np.median(vals))
+        mad = 1.4826 * float(np.median(np.abs(vals - med)))
+        if mad > 0:
+            vals = vals[np.abs(vals - med) <= o.hand_mad_k * mad]
+        if vals.size < o.hand_min_pixels:
+            return z_track
+        return _rank(vals, o.hand_quantile)
 
     # ------------------------------------------------------------------ one camera
     def _mono_distance(self, head: PartObservation, images: BodyImages | None,
@@ -822,7 +868,10 @@ class BodyModel:
                 z_hand = self._reach_depth(part.uv, sh, upper + fore, prefer)
                 hc = part.confidence * o.mono_confidence
             else:
-                z_hand = part.depth + o.hand_behind_m
+                z_surf = part.depth
+                if images is not None and o.hand_surface:
+                    z_surf = self._hand_surface(images, part.uv, part.depth)
+                z_hand = z_surf + o.hand_behind_m
                 hc = part.confidence
             hand = self._point(part.uv, z_hand)
             out[f"{side}_hand"] = (part.uv, hand, hc)

@@ -56,7 +56,7 @@ def _scene(cal, joints, trunk_half=0.15, trunk_depth=0.11):
     for side in ("left", "right"):
         s, e, h = joints[f"{side}_shoulder"], joints[f"{side}_elbow"], joints[f"{side}_hand"]
         _capsule(depth, cal, s, e, 0.045)
-        _capsule(depth, cal, e, h, 0.04)
+        _capsule(depth, cal, e, h, 0.03)  # forearm and hand: the hand point 3 cm behind its surface
     mask = np.isfinite(depth)
     return np.where(mask, depth, np.nan).astype(np.float32), mask
 

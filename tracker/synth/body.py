@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import CAPSULE, ELLIPSOID, Prim, rot_x, rot_y, rot_z, unit
+from .geometry import CAPSULE, ELLIPSOID, Prim, rot_x, rot_y, rot_z, transform_prims, unit
 
 
 @dataclass(frozen=True)
@@ -156,5 +156,5 @@ def pose_skeleton(p: dict[str, float], dims: BodyDims, cam_R: np.ndarray, camera
     for q in prims:
         q.tex_o, q.tex_R, q.owner = P, Rb, owner
     joints = {k: cam_R @ v for k, v in joints_w.items()}
-    prims = [q.transformed(cam_R, np.zeros(3)) for q in prims]
+    prims = transform_prims(prims, cam_R, np.zeros(3))
     return Skeleton(joints=joints, prims=prims)

@@ -84,6 +84,51 @@ class Prim:
         return mid, 0.5 * math.sqrt(float(d @ d)) + self.r
 
 
+def transform_prims(prims: list[Prim], R: np.ndarray, T: np.ndarray) -> list[Prim]:
+    """``[p.transformed(R, T) for p in prims]`` (the same numbers) with one batched product for
+    all points and axes; primitives that shared a texture frame's arrays share the new ones."""
+    R = np.asarray(R, np.float64)
+    T = np.asarray(T, np.float64)
+    pts: list = []
+    rots: list = []
+    slot: dict[int, int] = {}  # id of a shared tex_o / tex_R array -> its row
+
+    def add(store: list, a) -> int:
+        key = id(a)
+        if key not in slot:
+            slot[key] = len(store)
+            store.append(a)
+        return slot[key]
+
+    rows = []
+    for p in prims:
+        if p.kind == ELLIPSOID:
+            geo = (len(pts), len(rots))
+            pts.append(p.c)
+            rots.append(p.R)
+        else:
+            geo = (len(pts), None)
+            pts.append(p.a)
+            pts.append(p.b)
+        to = None if p.tex_o is None else add(pts, p.tex_o)
+        tR = None if p.tex_R is None else add(rots, p.tex_R)
+        rows.append((geo, to, tR))
+    # R @ x one point at a time (a batched matrix-vector product gives the same bits)
+    X = (R @ np.array(pts, np.float64)[:, :, None])[:, :, 0] + T if pts else None
+    Q = R @ np.array(rots, np.float64) if rots else None
+    out = []
+    for p, ((i, j), to, tR) in zip(prims, rows):
+        o = None if to is None else X[to]
+        oR = None if tR is None else Q[tR]
+        if p.kind == ELLIPSOID:
+            out.append(Prim(ELLIPSOID, p.material, p.part, c=X[i], R=Q[j], radii=p.radii,
+                            tex_o=o, tex_R=oR, owner=p.owner))
+        else:
+            out.append(Prim(CAPSULE, p.material, p.part, a=X[i], b=X[i + 1], r=p.r,
+                            tex_o=o, tex_R=oR, owner=p.owner))
+    return out
+
+
 def sphere_bbox(c: np.ndarray, r: float, fx: float, fy: float, cx: float, cy: float,
                 width: int, height: int, near: float = 0.05,
                 clip: bool = True) -> tuple[int, int, int, int] | None:
@@ -237,6 +282,80 @@ def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
     ok &= ts > f32(1e-4)
     out = np.where(hit, t, INF)
     np.copyto(out, ts, where=ok)
+    return out
+
+
+def cast_capsules(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                  r: np.ndarray) -> np.ndarray | None:
+    """:func:`cast_capsule` for P capsules (``pa``, ``pb``: (P,3), ``r``: (P,)) over one grid at
+    once: a (P, rows, cols) array with the same numbers, for a hand's small finger capsules whose
+    separate calls would cost more in overhead than in arithmetic. ``None`` when a ray runs
+    (numerically) along an axis: then cast them one at a time."""
+    pa = np.asarray(pa, dtype=np.float64)
+    ba = np.asarray(pb, dtype=np.float64) - pa
+    oa = -pa
+    ob = oa - ba
+    # the scalars one capsule at a time, as cast_capsule computes them
+    baba = np.array([float(v @ v) for v in ba])
+    baoa = np.array([float(v @ w) for v, w in zip(ba, oa)])
+    oaoa = np.array([float(v @ v) for v in oa])
+    r = np.asarray(r, dtype=np.float64)
+    f32 = np.float32
+
+    def col(v):  # per-capsule float32 constants, broadcast over the grid
+        return np.asarray(v, np.float32)[:, None, None]
+
+    X = np.asarray(xn, np.float32)[None, None, :]
+    Y = np.asarray(yn, np.float32)[None, :, None]
+    dd = (X * X + f32(1.0)) + Y * Y
+    bard = (col(ba[:, 0]) * X + col(ba[:, 2])) + col(ba[:, 1]) * Y
+    rdoa = (col(oa[:, 0]) * X + col(oa[:, 2])) + col(oa[:, 1]) * Y
+    fbaba = col(baba)
+    a = fbaba * dd
+    a -= bard * bard
+    if not (a.reshape(len(r), -1).min(axis=1) > (1e-7 * baba).astype(np.float32)).all():
+        return None
+    b = fbaba * rdoa
+    b -= col(baoa) * bard
+    h = b * b
+    # one float64 product per capsule, then float32, as cast_capsule's scalars
+    h -= a * col([float(baba[k] * oaoa[k] - baoa[k] * baoa[k] - r[k] * r[k] * baba[k])
+                  for k in range(len(r))])
+    cap_a = np.array([oaoa[k] - r[k] * r[k] for k in range(len(r))], np.float32)
+    cap_b = np.array([float(ob[k] @ ob[k]) - r[k] * r[k] for k in range(len(r))], np.float32)
+    miss = h < 0
+    np.maximum(h, 0, out=h)
+    np.sqrt(h, out=h)
+    t = -b
+    t -= h
+    t /= a
+    y = t * bard
+    y += col(baoa)
+    on_cyl = y > 0
+    on_cyl &= y < fbaba
+    on_cyl &= ~miss
+    out = np.where(on_cyl & (t > f32(1e-4)), t, INF)
+    miss |= on_cyl
+    need = np.flatnonzero(~miss)
+    if need.size:
+        per = dd.size  # rays per capsule
+        kk = need // per
+        rd = rdoa.reshape(-1)[need]
+        bd = bard.reshape(-1)[need]
+        dn = np.broadcast_to(dd, out.shape).reshape(-1)[need]
+        near_a = y.reshape(-1)[need] <= 0
+        bb = np.where(near_a, rd, rd - bd)
+        hs = bb * bb
+        hs -= dn * np.where(near_a, cap_a[kk], cap_b[kk])
+        bad = hs < 0
+        np.maximum(hs, 0, out=hs)
+        np.sqrt(hs, out=hs)
+        ts = -bb
+        ts -= hs
+        ts /= dn
+        bad |= ts <= f32(1e-4)
+        ts[bad] = INF
+        out.reshape(-1)[need] = ts
     return out
 
 

@@ -15,7 +15,8 @@ import numpy as np
 
 from .appearance import Look
 from .camera import VirtualCamera
-from .geometry import ELLIPSOID, INF, Prim, cast_capsule, cast_ellipsoid, clip_box, sphere_bbox
+from .geometry import (ELLIPSOID, INF, Prim, cast_capsule, cast_capsules, cast_ellipsoid, clip_box,
+                       sphere_bbox)
 
 
 @dataclass(frozen=True)
@@ -104,40 +105,66 @@ def _albedo(look: Look, material: str, py: np.ndarray, loc, q) -> np.ndarray:
     return _pattern(look, *loc)
 
 
+#: per sequence of (kind, owner, material): the table's structure, which frames share
+_STRUCTURES: dict[tuple, tuple] = {}
+
+
+def _structure(prims: list[Prim]) -> tuple:
+    sig = tuple((p.kind, p.owner, p.material) for p in prims)
+    st = _STRUCTURES.get(sig)
+    if st is None:
+        is_ell = np.array([p.kind == ELLIPSOID for p in prims], bool)
+        keys = sorted({(p.owner, p.material) for p in prims})
+        group = np.array([keys.index((p.owner, p.material)) for p in prims], np.int16)
+        # shading order: by group, then by primitive (so each primitive's points form a run)
+        perm = np.argsort(group, kind="stable")
+        rank = np.empty(len(prims), np.int16)
+        rank[perm] = np.arange(len(prims), dtype=np.int16)
+        members = [[k for k, gg in enumerate(group) if gg == g] for g in range(len(keys))]
+        for a in (is_ell, group, perm, rank):
+            a.flags.writeable = False
+        if len(_STRUCTURES) > 64:
+            _STRUCTURES.clear()
+        st = _STRUCTURES[sig] = (is_ell, keys, group, perm, rank, members)
+    return st
+
+
 class _PrimTable:
     """The primitives' parameters as (P,) arrays, for gathering them per pixel, and their
     shading groups (one person's material: one albedo call)."""
 
     def __init__(self, prims: list[Prim]) -> None:
         f32 = np.float32
-        ell = [p.kind == ELLIPSOID for p in prims]
-        self.is_ell = np.array(ell, bool)
+        self.is_ell, self.keys, self.group, self.perm, self.rank, members = _structure(prims)
+        ell = self.is_ell
+        P = len(prims)
         A = np.array([p.c if e else p.a for p, e in zip(prims, ell)], np.float64).reshape(-1, 3)
-        B = np.array([np.zeros(3) if e else np.asarray(p.b) - p.a for p, e in zip(prims, ell)],
-                     np.float64).reshape(-1, 3)
-        eye = np.eye(3)
-        M = np.array([np.asarray(p.R) / np.asarray(p.radii, np.float64)[None, :] if e else eye
-                      for p, e in zip(prims, ell)], np.float64).reshape(-1, 3, 3)
+        B = np.zeros((P, 3))
+        M = np.empty((P, 3, 3))
+        M[:] = np.eye(3)
+        ie = np.flatnonzero(ell)
+        ic = np.flatnonzero(~ell)
+        if ic.size:
+            B[ic] = np.array([prims[k].b for k in ic], np.float64) - A[ic]
+        if ie.size:
+            M[ie] = (np.array([prims[k].R for k in ie], np.float64)
+                     / np.array([prims[k].radii for k in ie], np.float64)[:, None, :])
         self.A = A.T.astype(f32)  # (3, P): one row per coordinate; capsule end a / ellipsoid centre
         self.B = B.T.astype(f32)  # capsule axis b - a
         self.inv_bb = (1.0 / np.maximum(np.einsum("ij,ij->i", B, B), 1e-12)).astype(f32)
         self.M = M.transpose(1, 2, 0).astype(f32)  # (3, 3, P): ellipsoid R / radii (-> unit sphere)
-        self.keys = sorted({(p.owner, p.material) for p in prims})
-        self.group = np.array([self.keys.index((p.owner, p.material)) for p in prims], np.int16)
-        # shading order: by group, then by primitive (so each primitive's points form a run)
-        self.perm = np.argsort(self.group, kind="stable")
-        self.rank = np.empty(len(prims), np.int16)
-        self.rank[self.perm] = np.arange(len(prims), dtype=np.int16)
-        # one texture frame per group when its primitives share it (a person's do)
-        fkeys = [None if p.tex_o is None else np.asarray(p.tex_o, np.float64).tobytes()
-                 + np.asarray(p.tex_R, np.float64).tobytes() for p in prims]
+        # one texture frame per group when its primitives share it (a person's do: the same arrays)
         self.frames = []
-        for g in range(len(self.keys)):
-            mem = [k for k, gg in enumerate(self.group) if gg == g]
+        for mem in members:
             f = prims[mem[0]]
-            same = all(fkeys[k] == fkeys[mem[0]] for k in mem)
+            same = all(prims[k].tex_o is f.tex_o and prims[k].tex_R is f.tex_R for k in mem)
+            if not same:
+                fk = [None if prims[k].tex_o is None else np.asarray(prims[k].tex_o, np.float64).tobytes()
+                      + np.asarray(prims[k].tex_R, np.float64).tobytes() for k in mem]
+                same = all(x == fk[0] for x in fk)
             self.frames.append((f.tex_o, f.tex_R) if same else False)
         if not all(self.frames):
+            eye = np.eye(3)
             TO = np.array([np.zeros(3) if p.tex_o is None else p.tex_o for p in prims]).reshape(-1, 3)
             TR = np.array([eye if p.tex_o is None else p.tex_R for p in prims]).reshape(-1, 3, 3)
             self.TO = TO.T.astype(f32)
@@ -283,10 +310,116 @@ def prim_bbox(cam: VirtualCamera, p: Prim) -> tuple[int, int, int, int] | None:
                     cam.cw, cam.ch)
 
 
+def prim_boxes(cam: VirtualCamera, prims: list[Prim]) -> list[tuple[int, int, int, int] | None]:
+    """:func:`prim_bbox` of every primitive, vectorised: the ellipsoids' dual quadrics and the
+    capsules' end spheres in one pass each (the rare cases near the camera one at a time)."""
+    out: list = [None] * len(prims)
+    slow: list[int] = []
+    fx, fy, cx, cy, W, H = cam.fx, cam.fy, cam.ccx, cam.ccy, cam.cw, cam.ch
+    ie = [k for k, p in enumerate(prims) if p.kind == ELLIPSOID]
+    ic = [k for k, p in enumerate(prims) if p.kind != ELLIPSOID]
+    boxes = []  # (primitive indices, u0, v0, u1, v1 arrays, valid)
+    if ie:
+        c = np.array([prims[k].c for k in ie], np.float64)
+        S = np.array([prims[k].R for k in ie], np.float64) * np.array([prims[k].radii for k in ie],
+                                                                    np.float64)[:, None, :]
+        K = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+        C = K @ (c[:, :, None] * c[:, None, :] - S @ S.transpose(0, 2, 1)) @ K.T
+        c22 = C[:, 2, 2]
+        du = C[:, 0, 2] ** 2 - C[:, 0, 0] * c22
+        dv = C[:, 1, 2] ** 2 - C[:, 1, 1] * c22
+        ok = (c22 > 1e-12) & (du >= 0) & (dv >= 0)
+        slow += [k for k, g in zip(ie, ok) if not g]
+        d = np.where(ok, c22, 1.0)
+        su, sv = np.sqrt(np.where(ok, du, 0.0)), np.sqrt(np.where(ok, dv, 0.0))
+        boxes.append((ie, np.floor((C[:, 0, 2] - su) / d) - 1, np.floor((C[:, 1, 2] - sv) / d) - 1,
+                      np.ceil((C[:, 0, 2] + su) / d) + 2, np.ceil((C[:, 1, 2] + sv) / d) + 2, ok))
+    if ic:
+        E = np.array([(prims[k].a, prims[k].b) for k in ic], np.float64)  # (C, 2, 3)
+        r = np.array([prims[k].r for k in ic], np.float64)[:, None]
+        z = E[:, :, 2]
+        zn, zf = z - r, z + r
+        ok = (zn >= 0.05).all(axis=1)  # sphere_bbox's `near`: else the bounding sphere's box
+        slow += [k for k, g in zip(ic, ok) if not g]
+        zn = np.where(zn >= 0.05, zn, 1.0)
+        x0, x1 = E[:, :, 0] - r, E[:, :, 0] + r
+        y0, y1 = E[:, :, 1] - r, E[:, :, 1] + r
+        # the same operations as sphere_bbox, on both ends, then their union
+        u0 = np.floor(fx * x0 / np.where(x0 < 0, zn, zf) + cx) - 1
+        u1 = np.ceil(fx * x1 / np.where(x1 > 0, zn, zf) + cx) + 2
+        v0 = np.floor(fy * y0 / np.where(y0 < 0, zn, zf) + cy) - 1
+        v1 = np.ceil(fy * y1 / np.where(y1 > 0, zn, zf) + cy) + 2
+        boxes.append((ic, u0.min(axis=1), v0.min(axis=1), u1.max(axis=1), v1.max(axis=1), ok))
+    for idx, u0, v0, u1, v1, ok in boxes:
+        u0, v0 = np.maximum(u0, 0), np.maximum(v0, 0)
+        u1, v1 = np.minimum(u1, W), np.minimum(v1, H)
+        keep = ok & (u0 < u1) & (v0 < v1)
+        for k, g, b in zip(idx, keep.tolist(), np.stack([u0, v0, u1, v1], 1).astype(int).tolist()):
+            if g:
+                out[k] = tuple(b)
+    for k in slow:
+        out[k] = prim_bbox(cam, prims[k])
+    return out
+
+
+def _cast_runs(prims: list[Prim], boxes: list, batch_px: int):
+    """(first primitive, count, canvas box) to cast: one primitive, or a run of consecutive
+    capsules of one person's part, each box at most ``batch_px`` pixels, cast together over
+    their union box when that box is not much larger than theirs together."""
+    k, P = 0, len(prims)
+    while k < P:
+        b = boxes[k]
+        if b is None:
+            k += 1
+            continue
+        e = k
+        p = prims[k]
+        if p.kind != ELLIPSOID and batch_px > 0:
+            area = 0
+            u0, v0, u1, v1 = b
+            while (e < P and boxes[e] is not None and prims[e].kind != ELLIPSOID
+                   and prims[e].part == p.part and prims[e].owner == p.owner):
+                be = boxes[e]
+                a = (be[2] - be[0]) * (be[3] - be[1])
+                if a > batch_px:
+                    break
+                nu0, nv0, nu1, nv1 = min(u0, be[0]), min(v0, be[1]), max(u1, be[2]), max(v1, be[3])
+                if e > k and (nu1 - nu0) * (nv1 - nv0) > 2 * (area + a):
+                    break
+                u0, v0, u1, v1 = nu0, nv0, nu1, nv1
+                area += a
+                e += 1
+            if e - k > 1:
+                yield k, e - k, (u0, v0, u1, v1)
+                k = e
+                continue
+        yield k, 1, b
+        k += 1
+
+
+def _cast_one(cam, p: Prim, k: int, b, zbuf, pid, u0: int, v0: int) -> None:
+    bu0, bv0, bu1, bv1 = b
+    t = cast_capsule(cam.xn[bu0:bu1], cam.yn[bv0:bv1], p.a, p.b, p.r)
+    sub_z = zbuf[bv0 - v0:bv1 - v0, bu0 - u0:bu1 - u0]
+    np.copyto(pid[bv0 - v0:bv1 - v0, bu0 - u0:bu1 - u0], np.int16(k), where=t < sub_z)
+    np.minimum(sub_z, t, out=sub_z)
+
+
+def _cast_sil(cam, run: list[Prim], boxes: list, b) -> np.ndarray:
+    """The union of ``run``'s hits over box ``b`` (inf elsewhere), for silhouettes."""
+    u0, v0, u1, v1 = b
+    t = np.full((v1 - v0, u1 - u0), INF, np.float32)
+    for p, (bu0, bv0, bu1, bv1) in zip(run, boxes):
+        sub = t[bv0 - v0:bv1 - v0, bu0 - u0:bu1 - u0]
+        np.minimum(sub, cast_capsule(cam.xn[bu0:bu1], cam.yn[bv0:bv1], p.a, p.b, p.r), out=sub)
+    return t
+
+
 def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
-                  silhouette_parts: tuple[str, ...] = ()) -> PersonLayer:
-    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``."""
-    boxes = [prim_bbox(cam, p) for p in prims]
+                  silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> PersonLayer:
+    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``.
+    Runs of a part's small capsules (boxes up to ``batch_px`` pixels) are cast in one call."""
+    boxes = prim_boxes(cam, prims)
     valid = [b for b in boxes if b is not None]
     if not valid:
         return PersonLayer(roi=None, prims=prims)
@@ -298,20 +431,34 @@ def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look],
     zbuf = np.full((h, w), INF, np.float32)
     pid = np.full((h, w), -1, np.int16)
     sil: dict[str, tuple[list, list]] = {}
-    for k, (p, b) in enumerate(zip(prims, boxes)):
-        if b is None:
-            continue
+    for k, n, b in _cast_runs(prims, boxes, batch_px):
         bu0, bv0, bu1, bv1 = b
         xn = cam.xn[bu0:bu1]
         yn = cam.yn[bv0:bv1]
-        if p.kind == ELLIPSOID:
-            t = cast_ellipsoid(xn, yn, p.c, p.R, p.radii)
-        else:
-            t = cast_capsule(xn, yn, p.a, p.b, p.r)
+        p = prims[k]
         sub_z = zbuf[bv0 - v0:bv1 - v0, bu0 - u0:bu1 - u0]
         sub_id = pid[bv0 - v0:bv1 - v0, bu0 - u0:bu1 - u0]
-        np.copyto(sub_id, np.int16(k), where=t < sub_z)  # ties keep the earlier primitive
-        np.minimum(sub_z, t, out=sub_z)
+        t = None
+        if n > 1:  # small capsules of one part (a hand's fingers) in one call
+            run = prims[k:k + n]
+            ts = cast_capsules(xn, yn, np.array([q.a for q in run]), np.array([q.b for q in run]),
+                               np.array([q.r for q in run]))
+            if ts is not None:
+                t = ts.min(axis=0)
+                # the first of equal depths, as one call after the other would keep it
+                np.copyto(sub_id, (k + ts.argmin(axis=0)).astype(np.int16), where=t < sub_z)
+                np.minimum(sub_z, t, out=sub_z)
+            else:  # a ray along an axis: one at a time, in their own boxes
+                for j in range(k, k + n):
+                    _cast_one(cam, prims[j], j, boxes[j], zbuf, pid, u0, v0)
+                t = _cast_sil(cam, run, [boxes[j] for j in range(k, k + n)], b)
+        else:
+            if p.kind == ELLIPSOID:
+                t = cast_ellipsoid(xn, yn, p.c, p.R, p.radii)
+            else:
+                t = cast_capsule(xn, yn, p.a, p.b, p.r)
+            np.copyto(sub_id, np.int16(k), where=t < sub_z)  # ties keep the earlier primitive
+            np.minimum(sub_z, t, out=sub_z)
         if p.owner == 0 and p.part in silhouette_parts:
             fi = np.flatnonzero(t < INF)
             if fi.size:

@@ -24,7 +24,8 @@ from ..sources.base import Source, SourceInfo
 from .appearance import Look, sample_look
 from .body import BodyDims, Skeleton, pose_skeleton
 from .camera import VirtualCamera
-from .geometry import ELLIPSOID, rot_x, rot_z, segments_hit_capsule, segments_hit_ellipsoid
+from .geometry import (ELLIPSOID, rot_x, rot_z, segments_hit_capsule, segments_hit_ellipsoid,
+                       transform_prims)
 from .render import Lighting, PersonLayer, render_people
 from .room import Room, build_room, render_room
 from .scenarios import SCENARIOS, Plan, Stage, build_plan, check_scenario
@@ -80,6 +81,15 @@ class _View:
             fp[np.clip(np.round(cam.map_y), 0, cam.ch - 1).astype(int),
                np.clip(np.round(cam.map_x), 0, cam.cw - 1).astype(int)] = True
         self.footprint = fp
+        if cam.map_x is not None:
+            # remap's own fixed-point form of the maps (what it converts float maps to on every
+            # call: the same bytes), and a canvas-sized copy of the room that the people's region
+            # is composited into in place and restored after each frame
+            self.map1, self.map2 = cv2.convertMaps(cam.map_x, cam.map_y, cv2.CV_16SC2)
+            self.scratch = self.bg_color.copy()
+            # maps that grow along rows and down columns bound a raw box's canvas box by its edges
+            self.monotone = bool((np.diff(cam.map_x, axis=1) > 0).all()
+                                 and (np.diff(cam.map_y, axis=0) > 0).all())
         self.light: Lighting | None = None
         self.sensor: ColorSensor | None = None
         self.cache_key = None
@@ -401,7 +411,7 @@ class SyntheticSource(Source):
                 prims.extend(s.prims)
         if k > 0:
             Rv = view.R_wc @ self.R_cam.T
-            prims = [p.transformed(Rv, view.t_wc) for p in prims]
+            prims = transform_prims(prims, Rv, view.t_wc)
         return render_people(view.cam, prims, {0: self.look, 1: self.other_look}, view.light,
                              silhouette_parts=BOXED if k == 0 else ())
 
@@ -551,34 +561,50 @@ class SyntheticSource(Source):
                 else:
                     mx = cam.map_x[rv0:rv1, ru0:ru1]
                     my = cam.map_y[rv0:rv1, ru0:ru1]
-                    C = (max(int(mx.min()) - 1, 0), max(int(my.min()) - 1, 0),
-                         min(int(mx.max()) + 3, cam.cw), min(int(my.max()) + 3, cam.ch))
+                    if view.monotone:
+                        xlo, xhi, ylo, yhi = mx[:, 0].min(), mx[:, -1].max(), my[0].min(), my[-1].max()
+                    else:
+                        xlo, xhi, ylo, yhi = mx.min(), mx.max(), my.min(), my.max()
+                    C = (max(int(xlo) - 1, 0), max(int(ylo) - 1, 0),
+                         min(int(xhi) + 3, cam.cw), min(int(yhi) + 3, cam.ch))
                 cu0, cv0, cu1, cv1 = C
                 bgc = view.bg_color[cv0:cv1, cu0:cu1]
                 bgz = view.bg_z[cv0:cv1, cu0:cu1]
-                own = False  # is bgc a private copy?
-                if shadow is not None:
-                    (su0, sv0, su1, sv1), fac = shadow
-                    a0, b0, a1, b1 = max(su0, cu0), max(sv0, cv0), min(su1, cu1), min(sv1, cv1)
-                    if a0 < a1 and b0 < b1:
-                        bgc = bgc.copy()
-                        own = True
-                        bgc[b0 - cv0:b1 - cv0, a0 - cu0:a1 - cu0] *= fac[b0 - sv0:b1 - sv0,
-                                                                         a0 - su0:a1 - su0, None]
-                acc = None
-                for j, ly in enumerate(layers):
-                    patch = bgc if own and j == len(layers) - 1 else bgc.copy()
-                    if ly.roi is not None:
-                        composite_into(patch, bgz, C, ly)
-                    if acc is None:
-                        acc = patch
-                    else:
-                        acc += patch
-                if len(layers) > 1:
-                    acc *= np.float32(1.0 / len(layers))
-                if cam.map_x is not None:
-                    acc = cv2.remap(acc, mx - np.float32(cu0), my - np.float32(cv0), cv2.INTER_LINEAR,
-                                    borderMode=cv2.BORDER_REPLICATE)
+                # the patch the people are painted into: the canvas copy's region (restored
+                # below), else a private copy of the room where the shadow falls
+                work = None if cam.map_x is None else view.scratch[cv0:cv1, cu0:cu1]
+                try:
+                    own = work is not None  # is `base` private (free to paint into)?
+                    base = bgc if work is None else work
+                    if shadow is not None:
+                        (su0, sv0, su1, sv1), fac = shadow
+                        a0, b0, a1, b1 = max(su0, cu0), max(sv0, cv0), min(su1, cu1), min(sv1, cv1)
+                        if a0 < a1 and b0 < b1:
+                            if not own:
+                                base = base.copy()
+                                own = True
+                            base[b0 - cv0:b1 - cv0, a0 - cu0:a1 - cu0] *= fac[b0 - sv0:b1 - sv0,
+                                                                              a0 - su0:a1 - su0, None]
+                    acc = None
+                    for j, ly in enumerate(layers):
+                        patch = base if own and j == len(layers) - 1 else base.copy()
+                        if ly.roi is not None:
+                            composite_into(patch, bgz, C, ly)
+                        if acc is None:
+                            acc = patch
+                        else:
+                            acc += patch
+                    if len(layers) > 1:
+                        acc *= np.float32(1.0 / len(layers))
+                    if work is not None:
+                        if acc is not work:
+                            np.copyto(work, acc)
+                        acc = cv2.remap(view.scratch, view.map1[rv0:rv1, ru0:ru1],
+                                        view.map2[rv0:rv1, ru0:ru1], cv2.INTER_LINEAR,
+                                        borderMode=cv2.BORDER_REPLICATE)
+                finally:
+                    if work is not None:
+                        np.copyto(work, bgc)
                 if o.blur_sigma > 0:
                     acc = cv2.GaussianBlur(acc, (0, 0), o.blur_sigma)
                 # keep the interior the blur saw completely (or the image border)

@@ -163,7 +163,9 @@ def run_accuracy(args) -> int:
             res = track_frames(cal, frames, config)
             dt = time.perf_counter() - t1
             preds = [r.frame_json() for r in res]
-            rep = evaluate(gt, preds, fps=fps, labels=labels)
+            # no gesture recogniser runs here (`bodydesk bench gestures` scores them): scoring
+            # the labels against no events would print a recall of 0 for `gestures`
+            rep = evaluate(gt, preds, fps=fps, labels=None)
             print(f"\n== {label} / {args.kind} / {config}  ({len(frames)} frames, render "
                   f"{t_render:.1f} s, track {dt:.1f} s = {len(frames) / max(dt, 1e-9):.0f} fps)")
             print(rep.table())

@@ -124,7 +124,7 @@ class BodyOptions:
     # hand_quantile (the hand is the nearest surface there); the tracker's depth when fewer
     # than hand_min_pixels remain
     hand_surface: bool = True
-    hand_box_m: float = 0.08
+    hand_box_m: float = 0.06  # the hand's core (a palm is about 8.5 cm broad)
     hand_gate_m: float = 0.25
     hand_mad_k: float = 3.0
     hand_quantile: float = 0.2
@@ -388,10 +388,11 @@ class BodyModel:
         o = self.options
         if not o.arm_learning:
             return 1.0
-        seen = [x for d in self._reach.values() for x in d]
-        if len(seen) < o.arm_min_samples:
+        n = sum(len(d) for d in self._reach.values())
+        if n < o.arm_min_samples:
             return 1.0
-        reach = float(np.quantile(seen, o.arm_quantile))
+        seen = np.fromiter((x for d in self._reach.values() for x in d), float, n)
+        reach = _rank(seen, o.arm_quantile)
         total = (o.upper_arm_h + o.forearm_h) * o.stature_m
         return min(max(reach / total, o.arm_min_factor), o.arm_max_growth)
 
@@ -433,8 +434,8 @@ class BodyModel:
         vals = z[keep]
         if vals.size < o.hand_min_pixels:
             return z_track
-        med = float(np.median(vals))
-        mad = 1.4826 * float(np.median(np.abs(vals - med)))
+        med = _rank(vals, 0.5)
+        mad = 1.4826 * _rank(np.abs(vals - med), 0.5)
         if mad > 0:
             vals = vals[np.abs(vals - med) <= o.hand_mad_k * mad]
         if vals.size < o.hand_min_pixels:

@@ -15,6 +15,7 @@ the key.
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,20 @@ def _ro(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=np.float64)
     a.flags.writeable = False
     return a
+
+
+class CalibrationWriteError(InputError):
+    """:meth:`Calibration.save` could not write ``path``; ``os_error`` says why and ``full``
+    whether the disk (or the user's quota or file-size limit) ran out of space."""
+
+    def __init__(self, path: Path, os_error: OSError) -> None:
+        self.path = Path(path)
+        self.os_error = os_error
+        self.reason = os_error.strerror or str(os_error)
+        self.full = os_error.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+        hint = ("free some space or save to another disk" if self.full else
+                "check that the folder exists and that you may write in it")
+        super().__init__(f"{path}: cannot write the calibration ({self.reason}); {hint}")
 
 
 @dataclass(frozen=True)
@@ -267,13 +282,18 @@ class Calibration:
         return cal.validate(str(path))
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write ``calib.yaml`` atomically (write to a temporary file, then rename)."""
+        """Write ``calib.yaml`` atomically: the YAML is made in memory by OpenCV, written and
+        synced to a temporary file beside ``path``, then renamed over it. A write that fails (a
+        full disk, a read-only folder) is an :class:`InputError` naming ``path``; the previous
+        file, if any, is left as it was. (OpenCV's own file writer does not report a full disk:
+        it leaves a cut-off file.)"""
         import cv2
 
         self.validate(str(path))
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp.yaml")
-        fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
+        fs = cv2.FileStorage("", cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY
+                             | cv2.FILE_STORAGE_FORMAT_YAML)
         try:
             fs.write("width", int(self.width))
             fs.write("height", int(self.height))
@@ -294,6 +314,19 @@ class Calibration:
                     fs.write(k, float(v))
                 elif isinstance(v, str):
                     fs.write(k, v)
-        finally:
+        except BaseException:
             fs.release()
-        os.replace(tmp, path)
+            raise
+        data = fs.releaseAndGetString().encode("utf-8")
+        try:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+            raise CalibrationWriteError(path, exc) from None

@@ -49,7 +49,7 @@ from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .calib import Calibration
+from .calib import Calibration, CalibrationWriteError
 from .errors import InputError
 from .types import JOINTS, KINDS, Frame, GestureLabel, GroundTruthFrame, GroundTruthJoint
 
@@ -630,7 +630,8 @@ class RecordingWriter:
             calibration.save(path)
             Calibration.load(path, kind=self.kind)
         except (InputError, cv2.error) as exc:
-            why = exc.message if isinstance(exc, InputError) else "OpenCV could not write it"
+            why = (exc.reason if isinstance(exc, CalibrationWriteError) else
+                   exc.message if isinstance(exc, InputError) else "OpenCV could not write it")
             raise InputError(f"{self.path}: cannot write the recording's calib.yaml ({why}); is "
                              f"the disk full? free some space or record to another disk") from None
 

@@ -243,21 +243,29 @@ def _save(path: Path, write):
 
 
 def _save_calibration(cal, output: Path) -> None:
-    """Write ``output`` only once the new calibration reads back whole: OpenCV's YAML writer
-    does not report a full disk, and a cut-off file must never replace a good calibration."""
+    """Write ``output`` only once the new calibration is on disk whole: it is written beside
+    it first (:meth:`Calibration.save` reports a full disk) and read back, then renamed over
+    it, so a cut-off file never replaces a good calibration."""
     import os
 
     import cv2
 
-    from tracker.calib import Calibration
+    from tracker.calib import Calibration, CalibrationWriteError
 
     new = output.with_name(f".{output.name}.new.yaml")
-    _save(new, cal.save)
+    kept = f"; the previous {output} is kept" if output.exists() else ""
     try:
+        _save(new, cal.save)
         Calibration.load(new, kind=cal.kind)
-    except (InputError, cv2.error):  # OpenCV's reader may fail on a cut-off file itself
+    except CalibrationWriteError as exc:
         new.unlink(missing_ok=True)
-        kept = f"; the previous {output} is kept" if output.exists() else ""
+        if not exc.full:
+            raise InputError(f"{output}: cannot write the calibration ({exc.reason}){kept}; "
+                             f"choose a place you may write in") from None
+        raise InputError(f"{output}: cannot write the calibration completely ({exc.reason})"
+                         f"{kept}; free some space or choose another disk") from None
+    except (InputError, cv2.error):  # read back: a file that does not load again
+        new.unlink(missing_ok=True)
         raise InputError(f"{output}: cannot write the calibration completely (is the disk "
                          f"full?){kept}; free some space or choose another disk") from None
     try:

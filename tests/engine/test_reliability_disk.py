@@ -124,3 +124,39 @@ def test_calibrate_on_a_full_disk_keeps_the_previous_calibration(tmp_path, share
     assert f"the previous {out} is kept" in msg, msg
     assert out.read_text() == "the previous calibration\n"
     assert not list(tmp_path.glob(".calib.yaml*")), list(tmp_path.iterdir())  # no leftovers
+
+
+_SAVE_ON_A_FULL_DISK = """
+import resource, signal, sys
+from tracker.calib import Calibration, CalibrationWriteError
+cal = Calibration.load(sys.argv[1])
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
+resource.setrlimit(resource.RLIMIT_FSIZE, (200, 200))
+try:
+    cal.save(sys.argv[2])
+except CalibrationWriteError as exc:
+    print(exc.full, exc.message)
+    sys.exit(7)
+"""
+
+
+def test_calibration_save_reports_a_full_disk_and_keeps_the_previous_file(tmp_path):
+    """Calibration.save (used by the calibration wizard and the recorder) writes through
+    Python, so a disk that fills up is an error naming the file, not a cut-off calib.yaml."""
+    import subprocess
+    import sys
+
+    from tracker.calib import Calibration
+
+    good = tmp_path / "good.yaml"
+    Calibration.from_fov("rgbd", 640, 480, depth_scale=0.001).save(good)
+    assert good.stat().st_size > 200  # the calibration does not fit under the limit
+    out = tmp_path / "calib.yaml"
+    out.write_text("the previous calibration\n")
+    res = subprocess.run([sys.executable, "-c", _SAVE_ON_A_FULL_DISK, str(good), str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 7, res.stderr
+    assert res.stdout.startswith("True ") and f"{out}: cannot write the calibration" in res.stdout
+    assert "File too large" in res.stdout and "free some space" in res.stdout, res.stdout
+    assert out.read_text() == "the previous calibration\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["calib.yaml", "good.yaml"]  # no tmp

@@ -53,6 +53,7 @@ __all__ = [
     "ForegroundResult",
     "Foreground",
     "PreparedInput",
+    "Decision",
     "color_features",
     "color_deviation",
     "depth_decision",
@@ -258,6 +259,35 @@ class PreparedInput:
     z: np.ndarray | None
     size: tuple[int, int]
     ms: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """:meth:`Foreground.decide`'s result: one frame's masks from the model as it was, and what
+    :meth:`Foreground.learn` needs to learn from the frame. ``mask`` (input resolution,
+    read-only) and ``ready`` are what the frame's :class:`ForegroundResult` will say."""
+
+    owner: object
+    generation: int  # the owner's relearn() count when made
+    frames: int  # the owner's learned-frame count when made
+    blank: bool
+    ready: bool
+    mask: np.ndarray
+    mask_small: np.ndarray
+    color_vote: np.ndarray | None
+    depth_vote: np.ndarray | None
+    holes: np.ndarray | None
+    x: np.ndarray
+    feat: np.ndarray | None
+    z: np.ndarray | None
+    use_color: bool
+    times: dict
+    t0: float
+
+    @property
+    def ms(self) -> float:
+        """Milliseconds from the frame's preparation to the end of the decision."""
+        return sum(self.times.values())
 
 
 # ---------------------------------------------------------------------------- pure functions
@@ -476,6 +506,7 @@ class Foreground:
         """Forget the background; the next ``learn_frames`` frames build a new one."""
         shp = (self.ph, self.pw)
         self._frames = 0
+        self._generation = getattr(self, "_generation", -1) + 1
         # colour: accumulation sums (learning and completion), then an adaptive Gaussian
         self._c_cnt = np.zeros(shp, np.float32)
         self._c_s1 = np.zeros(shp + (3,), np.float32)
@@ -569,18 +600,57 @@ class Foreground:
     def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
                 person_hint: np.ndarray | None = None,
                 prepared: "PreparedInput | None" = None) -> ForegroundResult:
-        """Segment one frame. ``depth_m``: HxW float32 metres registered to colour, NaN unknown
-        (``None`` for colour-only input). ``person_hint``: HxW bool (or at
-        :attr:`processing_size`), where the person is believed to be (never learned into the
-        background; unknown pixels inside it count as foreground when there is no depth).
-        ``prepared``: :meth:`prepare`'s result for this same frame (then ``color_bgr`` and
-        ``depth_m`` are not read again)."""
+        """Segment one frame and learn from it (:meth:`decide`, then :meth:`learn`).
+
+        ``depth_m``: HxW float32 metres registered to colour, NaN unknown (``None`` for
+        colour-only input). ``person_hint``: HxW bool (or at :attr:`processing_size`), where the
+        person is believed to be (never learned into the background; unknown pixels inside it
+        count as foreground when there is no depth). ``prepared``: :meth:`prepare`'s result for
+        this same frame (then ``color_bgr`` and ``depth_m`` are not read again)."""
+        if prepared is None:
+            prepared = self.prepare(color_bgr, depth_m)
+        hint = self._hint(person_hint)
+        return self.learn(self.decide(prepared, hint), hint)
+
+    def _hint(self, person_hint: np.ndarray | None) -> np.ndarray | None:
+        """The hint at the processing size."""
+        if person_hint is None:
+            return None
+        H, W = self.height, self.width
+        ph = np.asarray(person_hint)
+        if ph.shape == (self.ph, self.pw):  # already at the processing size
+            return ph.astype(bool)
+        if ph.shape == (H, W):
+            hu = ph.astype(np.uint8)
+            if (self.pw, self.ph) == (W, H):
+                return hu > 0
+            return cv2.resize(hu, (self.pw, self.ph), interpolation=cv2.INTER_AREA) > 0
+        raise InputError(f"foreground: person_hint must be {W}x{H} (or the processing "
+                         f"size {self.pw}x{self.ph}), got {ph.shape}")
+
+    @staticmethod
+    def needs_hint(prepared: "PreparedInput") -> bool:
+        """Whether :meth:`decide` on this frame depends on the person hint: only without depth
+        (colour alone decides, and unknown pixels inside the hint are foreground). With depth
+        the hint matters to :meth:`learn` alone, so the next frame's decision can be made as
+        soon as this one has learned."""
+        return prepared.z is None
+
+    def owns(self, decision: "Decision") -> bool:
+        """``decision`` was made by this stage from its current model (no learning, relearning
+        since), so :meth:`learn` may take it."""
+        return (decision.owner is self and decision.generation == self._generation
+                and decision.frames == self._frames)
+
+    def decide(self, prepared: "PreparedInput", person_hint: np.ndarray | None = None
+               ) -> "Decision":
+        """The frame's masks from the current model, without learning from it. ``person_hint``
+        as for :meth:`process` (it matters here only when :meth:`needs_hint`). Changes no
+        model state (only the caches of the gains and of the interpolated depth background)."""
         o = self.options
         times: dict[str, float] = {}
         H, W = self.height, self.width
-        if prepared is None:
-            prepared = self.prepare(color_bgr, depth_m)
-        elif prepared.size != (W, H):
+        if prepared.size != (W, H):
             raise InputError(f"foreground: prepared input is for {prepared.size[0]}x"
                              f"{prepared.size[1]} frames, the stage for {W}x{H}")
         # the clock starts at the preparation's (which may have run elsewhere, earlier)
@@ -588,31 +658,18 @@ class Foreground:
         x, z = prepared.x, prepared.z
         use_depth = z is not None
         use_color = o.use_color or not use_depth
-        size = (self.pw, self.ph)
-        small_full = (self.pw, self.ph) == (W, H)
-        hint = None
-        if person_hint is not None:
-            ph = np.asarray(person_hint)
-            if ph.shape == (self.ph, self.pw):  # already at the processing size
-                hint = ph.astype(bool)
-            elif ph.shape == (H, W):
-                hu = ph.astype(np.uint8)
-                hint = (hu if small_full else
-                        cv2.resize(hu, size, interpolation=cv2.INTER_AREA)) > 0
-            else:
-                raise InputError(f"foreground: person_hint must be {W}x{H} (or the processing "
-                                 f"size {self.pw}x{self.ph}), got {ph.shape}")
+        hint = self._hint(person_hint)
         times["resize"] = (time.perf_counter() - t0) * 1e3
         lo, hi = o.blank_levels
         if float(x.max()) <= lo or float(x.min()) >= hi:
             # a black or saturated frame (lens covered, camera failing): nothing to see, and
             # nothing to learn from
             empty = np.zeros((self.ph, self.pw), bool)
-            times["total"] = (time.perf_counter() - t0) * 1e3
-            return ForegroundResult(mask=np.zeros((H, W), bool), ready=self.ready,
-                                    learned_fraction=float(self._c_model.mean()),
-                                    timings_ms=times, mask_small=empty, color_small=empty,
-                                    depth_small=empty if use_depth else None)
+            return Decision(owner=self, generation=self._generation, frames=self._frames,
+                            blank=True, ready=self.ready, mask=np.zeros((H, W), bool),
+                            mask_small=empty, color_vote=empty,
+                            depth_vote=empty if use_depth else None, holes=None, x=x,
+                            feat=None, z=z, use_color=use_color, times=times, t0=t0)
 
         # ---------------- colour
         t1 = time.perf_counter()
@@ -671,29 +728,54 @@ class Foreground:
         mask = clean_mask(raw, o)
         times["morph"] = (time.perf_counter() - t3) * 1e3
 
+        # ---------------- upsample
+        t5 = time.perf_counter()
+        full_mask = self._upsample(mask, smooth=True)
+        full_mask.flags.writeable = False
+        times["upsample"] = (time.perf_counter() - t5) * 1e3
+        return Decision(owner=self, generation=self._generation, frames=self._frames,
+                        blank=False, ready=self._frames + 1 >= o.learn_frames, mask=full_mask,
+                        mask_small=mask, color_vote=color_vote, depth_vote=depth_vote,
+                        holes=holes, x=x, feat=feat, z=z, use_color=use_color, times=times,
+                        t0=t0)
+
+    def learn(self, decision: "Decision", person_hint: np.ndarray | None = None
+              ) -> ForegroundResult:
+        """Learn from the frame of ``decision`` (the learning frames, completion of unknown
+        pixels, adaptation; ``person_hint`` pixels are never learned) and return its result.
+        ``decision`` must come from :meth:`decide` on the current model (:meth:`owns`)."""
+        if not self.owns(decision):
+            raise RuntimeError("foreground: learn() needs a decision made on the current model "
+                               "(one per frame, in order, none across relearn())")
+        o = self.options
+        d = decision
+        times = dict(d.times)
+        if d.blank:
+            times["total"] = (time.perf_counter() - d.t0) * 1e3
+            return ForegroundResult(mask=d.mask, ready=self.ready,
+                                    learned_fraction=float(self._c_model.mean()),
+                                    timings_ms=times, mask_small=d.mask_small,
+                                    color_small=d.color_vote, depth_small=d.depth_vote)
+        hint = self._hint(person_hint)
         # ---------------- learning / adaptation
         t4 = time.perf_counter()
-        if depth_vote is not None:
-            busy = mask | depth_vote | holes
+        if d.depth_vote is not None:
+            busy = d.mask_small | d.depth_vote | d.holes
         else:
-            busy = mask | color_vote
+            busy = d.mask_small | d.color_vote
         if hint is not None:
             busy = busy | hint
         busy = _dilate(busy, o.adapt_margin)
         self._exclude = busy
-        self._update(x, feat, z, hint, busy)
+        self._update(d.x, d.feat, d.z, hint, busy)
         self._frames += 1
         times["learn"] = (time.perf_counter() - t4) * 1e3
-
-        # ---------------- upsample
-        t5 = time.perf_counter()
-        full_mask = self._upsample(mask, smooth=True)
-        times["upsample"] = (time.perf_counter() - t5) * 1e3
-        known = self._c_model if use_color else np.isfinite(self._z_mean) | self._z_hole
-        times["total"] = (time.perf_counter() - t0) * 1e3
-        return ForegroundResult(mask=full_mask, ready=self.ready,
+        known = self._c_model if d.use_color else np.isfinite(self._z_mean) | self._z_hole
+        times["total"] = (time.perf_counter() - d.t0) * 1e3
+        return ForegroundResult(mask=d.mask, ready=self.ready,
                                 learned_fraction=float(known.mean()), timings_ms=times,
-                                mask_small=mask, color_small=color_vote, depth_small=depth_vote)
+                                mask_small=d.mask_small, color_small=d.color_vote,
+                                depth_small=d.depth_vote)
 
     # ------------------------------------------------------------------ internals
     def _downsample(self, img: np.ndarray) -> np.ndarray:

@@ -143,6 +143,12 @@ def _box_to_full(box, inv: float) -> tuple[float, float, float, float]:
     return tuple(float(v) * inv for v in box)  # type: ignore[return-value]
 
 
+def _work_mask(fg_full: np.ndarray, ww: int, wh: int) -> np.ndarray:
+    """The foreground mask at the working size (nearest neighbour)."""
+    return cv2.resize(fg_full.view(np.uint8), (ww, wh), interpolation=cv2.INTER_NEAREST
+                      ).view(bool)
+
+
 def _thumbnail(small: np.ndarray) -> np.ndarray | None:
     """A frame's 40x30 grey thumbnail, zero-mean and unit-length (``None`` when flat), for the
     shot-cut test (:meth:`Tracker._shot_cut`)."""
@@ -173,6 +179,14 @@ class PreparedFrame:
     fg_error: str
     index: np.ndarray | None
     timings_ms: dict
+    # set by tracker.pipelined: the foreground's decision made ahead (with the model after the
+    # previous frame's learning), its mask at the working size, the previous frame's learning
+    # time and failure, and where to hand this frame's learning
+    fg_decision: object | None = None
+    fg_w: np.ndarray | None = None
+    learn_ms: float = 0.0
+    learn_error: str = ""
+    learn_later: object | None = None
 
     def fits(self, tracker: "Tracker", frame: Frame) -> bool:
         """Made from ``frame`` with ``tracker``'s current options and stages."""
@@ -360,34 +374,44 @@ class Tracker:
         tm["prepare"] = pt["prepare"] + (time.perf_counter() - t0) * 1e3
         # ---------------- foreground
         t0 = time.perf_counter()
-        fg_full = None
+        fg_full = fg_w = None
         fg_ready = False
+        ahead_ms = p.fg_input.ms if p.fg_input is not None else 0.0
         if self.foreground is not None:
             hint = self._person_hint()
             if p.fg_error:
                 msg = p.fg_error
             else:
                 try:
-                    fr = self.foreground.process(col, depth_m, person_hint=hint,
-                                                 prepared=p.fg_input)
-                    fg_full, fg_ready = fr.mask, bool(fr.ready)
+                    dec = p.fg_decision  # decided ahead (tracker.pipelined), if still valid
+                    if dec is not None and self.foreground.owns(dec):
+                        ahead_ms = dec.ms + p.learn_ms
+                        fg_w = p.fg_w
+                    else:
+                        dec = self.foreground.decide(p.fg_input, hint)
+                    fg_full, fg_ready = dec.mask, bool(dec.ready)
+                    if p.learn_later is not None:
+                        p.learn_later(dec, hint)  # learned in the worker, before the next frame
+                    else:
+                        self.foreground.learn(dec, hint)
                 except Exception as exc:
                     msg = f"foreground failed: {exc}"
-        tm["foreground"] = ((time.perf_counter() - t0) * 1e3
-                            + (p.fg_input.ms if p.fg_input is not None else 0.0))
+                    fg_full, fg_w, fg_ready = None, None, False
+            if p.learn_error:
+                msg = p.learn_error
+        tm["foreground"] = (time.perf_counter() - t0) * 1e3 + ahead_ms
         t0 = time.perf_counter()
-        if fg_full is not None and fg_ready:
-            fg_w = cv2.resize(fg_full.view(np.uint8), (self.ww, self.wh),
-                              interpolation=cv2.INTER_NEAREST).view(bool)
-        else:
+        if fg_full is None or not fg_ready:
             fg_w = None
+        elif fg_w is None:
+            fg_w = _work_mask(fg_full, self.ww, self.wh)
         bins = bin_image(small, o.histogram, fg_w, index)
         tm["bins"] = (time.perf_counter() - t0) * 1e3 + pt["index"]
         # ---------------- supervision
         t0 = time.perf_counter()
         self._frames += 1
         if self.head.active:
-            self._track_head(bins, depth_w, fg_w)
+            self._track_head(bins, depth_w, fg_w, col)
         tm["head"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if not self.head.active:

@@ -27,30 +27,81 @@ by two threads at once).
 
 from __future__ import annotations
 
+import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from typing import TYPE_CHECKING, Iterable, Iterator
 
+from .pipeline import _work_mask
 from .types import Frame, TrackResult
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .pipeline import Tracker
+    from .pipeline import PreparedFrame, Tracker
 
 __all__ = ["track_pipelined"]
 
 
+def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None
+           ) -> "PreparedFrame | None":
+    """The worker's job between two frames: the previous frame's foreground learning
+    (``learn`` = (stage, decision, hint)), then ``frame``'s preparation and, when it has depth,
+    its foreground decision on the model that learning left."""
+    learn_ms, learn_error = 0.0, ""
+    if learn is not None:
+        stage, decision, hint = learn
+        t0 = time.perf_counter()
+        try:
+            stage.learn(decision, hint)
+        except Exception as exc:  # reported on the next frame, as process() would
+            learn_error = f"foreground failed: {exc}"
+        learn_ms = (time.perf_counter() - t0) * 1e3
+    if frame is None:
+        return None
+    p = tracker.prepare(frame)
+    if p is None:
+        return None
+    fg = tracker.foreground
+    decision = fg_w = None
+    if fg is not None and p.fg_input is not None and not fg.needs_hint(p.fg_input):
+        try:
+            decision = fg.decide(p.fg_input)
+            if decision.ready:
+                fg_w = _work_mask(decision.mask, tracker.ww, tracker.wh)
+        except Exception:  # process() decides again and reports it
+            decision = None
+    return replace(p, fg_decision=decision, fg_w=fg_w, learn_ms=learn_ms,
+                   learn_error=learn_error)
+
+
 def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None]) -> Iterator[TrackResult]:
-    """Track ``frames`` in order, preparing each next frame in a worker thread; stops at the
-    end of ``frames`` or at a ``None`` (a source's end). The worker is shut down when the
-    generator is closed or exhausted."""
+    """Track ``frames`` in order with ``tracker``, the frame-only work and the foreground one
+    frame ahead in a worker thread; stops at the end of ``frames`` or at a ``None`` (a source's
+    end). Between two results the worker is idle, so the caller may send the tracker commands
+    (``update_options``, ``relearn_background``, ``reset``) there. The worker is shut down when
+    the generator is closed or exhausted."""
     it = iter(frames)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bodydesk-prepare") as pool:
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bodydesk-ahead") as pool:
         frame = next(it, None)
-        pending = pool.submit(tracker.prepare, frame) if frame is not None else None
-        while pending is not None:
-            prepared = pending.result()
-            if prepared is not None and not prepared.fits(tracker, frame):
-                prepared = tracker.prepare(frame)  # options changed: the worker is idle now
+        if frame is None:
+            return
+        prepared = pool.submit(_ahead, tracker, frame, None).result()
+        while frame is not None:
             nxt = next(it, None)
-            pending = pool.submit(tracker.prepare, nxt) if nxt is not None else None
-            yield tracker.process(frame, prepared)
+            if prepared is not None and not prepared.fits(tracker, frame):
+                prepared = tracker.prepare(frame)  # the stages were replaced since
+            jobs = []
+
+            def learn_later(decision, hint, _nxt=nxt, _jobs=jobs):
+                # frame n's hint is known: its learning and frame n+1's decision can start
+                # while frame n is tracked
+                _jobs.append(pool.submit(_ahead, tracker, _nxt,
+                                         (tracker.foreground, decision, hint)))
+
+            if prepared is not None:
+                prepared = replace(prepared, learn_later=learn_later)
+            result = tracker.process(frame, prepared)
+            if not jobs:  # no foreground decision this frame: prepare the next one now
+                jobs.append(pool.submit(_ahead, tracker, nxt, None))
+            prepared = jobs[0].result()  # the learning is done before the caller sees result
+            yield result
             frame = nxt

@@ -132,8 +132,9 @@ class BodyOptions:
     mono_confidence: float = 0.4
     # the head's silhouette breadth: head breadth (maximum, above the ears) about 0.155 m for
     # adults (ANSUR: men ~15.7 cm, women ~15.0 cm) plus hair; the silhouette's widest rows
-    # measured 0.18 m on the real Kinect recording's person masks, 0.165 m in the studio
-    head_silhouette_m: float = 0.17
+    # measured 0.18 m (the real Kinect recording's person masks) and 0.20 m (Skeltrack's
+    # depth silhouettes) on real people, 0.165 m on the studio's rendered one
+    head_silhouette_m: float = 0.18
     mono_silhouette: bool = True  # the head's distance from its silhouette's breadth
     # the rows measured: from the silhouette's top (vertex, hair) down, these many expected
     # head breadths (the head is widest above the ears, about half a breadth below the
@@ -146,6 +147,7 @@ class BodyOptions:
     mono_jump: float = 0.2
     distance_history: int = 45  # frames of silhouette distances whose median is the head's
     distance_min_samples: int = 5
+    detection_history: int = 9  # face detections whose distances' median is the fallback
     # hands: this far in front of their shoulder, on the ray through the tracked hand point,
     # clamped to the arm's reach around the shoulder
     hand_forward_m: float = 0.10
@@ -170,7 +172,8 @@ class BodyOptions:
             raise ValueError("BodyOptions: hand_box_m, hand_gate_m and hand_mad_k > 0, "
                              "hand_quantile in [0, 1], hand_min_pixels >= 1")
         if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
-                or self.distance_history < 1 or self.distance_min_samples < 1:
+                or self.distance_history < 1 or self.distance_min_samples < 1 \
+                or self.detection_history < 1:
             raise ValueError("BodyOptions: head_silhouette_m and head_rows > 0, mono_gate >= 1, "
                              "distance_history and distance_min_samples >= 1")
         if self.arm_max_growth < 1:
@@ -353,6 +356,7 @@ class BodyModel:
         # one camera: the face detection the head was started from, and the head distances
         # measured from its silhouette since
         self._det_px: float | None = None
+        self._det_z: deque[float] = deque(maxlen=self.options.detection_history)
         self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
         self._mono_rejected = 0
 
@@ -371,6 +375,7 @@ class BodyModel:
         self._images = None
         self._k = None
         self._det_px = None
+        self._det_z.clear()
         self._mono_z.clear()
         self._mono_rejected = 0
 
@@ -445,24 +450,32 @@ class BodyModel:
     # ------------------------------------------------------------------ one camera
     def _mono_distance(self, head: PartObservation, images: BodyImages | None,
                        face_px: float | None) -> float:
-        """The head centre's distance (m) without depth. The face box's width (the Haar
-        detection the head tracker started from, ``face_px``; else the tracked box) is taken
-        as ``face_width_m``; the head's silhouette breadth in the foreground, where it is
-        measured and within ``mono_gate`` of that, as ``head_silhouette_m`` - a body
-        measurement, unlike the tracked box (which drifts without depth) or the detector's
-        framing (which varies with the face and the detector). The silhouette distances of
-        the last ``distance_history`` frames are combined by their median; a new detection
-        (another acquisition) starts them again."""
+        """The head centre's distance (m) without depth. Face detections (``face_px``: the
+        width of the latest Haar face - the acquisition's, or a re-detection's - a new value
+        being a new detection; else the tracked box) are taken as ``face_width_m`` wide and
+        the median of the last ``detection_history`` detections' distances is used; a
+        detection more than ``mono_jump`` off that median is another person or place and
+        starts everything again. The head's silhouette breadth in the foreground, where it is
+        measured and within ``mono_gate`` of the detections' distance, is taken as
+        ``head_silhouette_m`` - a body measurement, unlike the tracked box (which drifts
+        without depth) or the detector's framing (which varies with the face, its turn and
+        the detector): the median of the last ``distance_history`` frames' silhouette
+        distances is the head's distance once there are ``distance_min_samples``."""
         o = self.options
         fx = self.cal.fx
         if face_px is not None and face_px > 0:
             if face_px != self._det_px:
                 self._det_px = float(face_px)
-                self._mono_z.clear()
-            det = float(face_px)
+                z_new = fx * self.face_width_m() / float(face_px) + o.head_behind_m
+                if self._det_z:
+                    ref = float(np.median(self._det_z))
+                    if abs(z_new - ref) > o.mono_jump * ref:  # a new acquisition elsewhere
+                        self._det_z.clear()
+                        self._mono_z.clear()
+                self._det_z.append(z_new)
+            z_det = float(np.median(self._det_z))
         else:
-            det = head.width_px
-        z_det = fx * self.face_width_m() / max(det, 1.0) + o.head_behind_m
+            z_det = fx * self.face_width_m() / max(head.width_px, 1.0) + o.head_behind_m
         if o.mono_silhouette and images is not None and images.foreground is not None \
                 and images.usable:
             now = (float(np.median(self._mono_z))
@@ -849,11 +862,11 @@ class BodyModel:
         shoulders = {"left": np.array([hx[0] + halves["left"], sh_y, sh_z["left"]]),
                      "right": np.array([hx[0] - halves["right"], sh_y, sh_z["right"]])}
         base_c = 0.6 * head.confidence * conf_k
-        out["torso"] = (tuple(self.cal.project(torso[None])[0]), torso, base_c)
+        out["torso"] = (None, torso, base_c)  # (the image points: one projection at the end)
         upper, fore = self.arm_lengths()
         for side, part in (("left", left), ("right", right)):
             sh = shoulders[side]
-            out[f"{side}_shoulder"] = (tuple(self.cal.project(sh[None])[0]), sh, base_c)
+            out[f"{side}_shoulder"] = (None, sh, base_c)
             if part is None:
                 self._last_elbow[side] = None
                 continue
@@ -888,6 +901,9 @@ class BodyModel:
                      (float(torso[0]), o.chest_half_width_h * H, float(z_chest)))
             el = self._elbow(side, sh, hand, upper, fore, pref, images, trunk)
             self._last_elbow[side] = el
-            out[f"{side}_elbow"] = (tuple(self.cal.project(el[None])[0]), el,
-                                    0.5 * min(hc, base_c / 0.6))
+            out[f"{side}_elbow"] = (None, el, 0.5 * min(hc, base_c / 0.6))
+        names = [k for k, v in out.items() if v is not None and v[0] is None]
+        uv = self.cal.project(np.stack([out[k][1] for k in names]))
+        for k, p in zip(names, uv):
+            out[k] = ((float(p[0]), float(p[1])),) + out[k][1:]
         return out

@@ -168,3 +168,21 @@ def test_mono_options_are_validated():
         BodyOptions(mono_gate=0.5)
     with pytest.raises(ValueError):
         BodyOptions(head_silhouette_m=0.0)
+
+
+def test_mono_redetections_are_smoothed():
+    """Re-detections of the face (the detector's box varies by several per cent from one to
+    the next) are combined by their median: without a silhouette the distance stays within
+    2 % while single detections are up to 9 % off."""
+    cal = _cal()
+    z = 2.0
+    w = cal.fx * 0.155 / (z - 0.09)
+    bm = BodyModel(cal)
+    zs = []
+    for f in (1.0, 1.09, 0.93, 1.05, 0.96, 1.08, 0.99, 0.92, 1.03):
+        for _ in range(5):  # a detection every few frames
+            zs.append(bm.process(_head(cal, z), None, None, face_px=f * w)["head"][1][2])
+    assert abs(zs[-1] - z) <= 0.02 * z
+    single = [BodyModel(cal).process(_head(cal, z), None, None, face_px=f * w)["head"][1][2]
+              for f in (1.09, 0.92)]
+    assert max(abs(np.array(single) - z)) > 0.07 * z

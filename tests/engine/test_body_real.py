@@ -157,3 +157,61 @@ def test_real_recording_shoulders_on_the_person_as_they_turn(shared_data):
     assert n >= 90
     frac = on / n
     assert frac[0] >= 0.6 and frac[1] >= 0.5 and frac[2] >= 0.95, frac
+
+
+def test_real_one_camera_head_distance_from_the_silhouette(shared_data):
+    """One camera on real people: the head's distance from the breadth of the person's real
+    (depth) silhouette, given no depth and a face detection framed 1.3 x wider than the
+    model assumes. Against the depth of the head: within 15 % on at least 9 of the 12 frames
+    (measured 10, at 0.85-0.90 x: this person's head silhouette is 0.20 m broad, the model
+    takes 0.18 m), where the detection alone is 22 % near."""
+    cal = _cal()
+    opt = BodyOptions()
+    good = 0
+    for name, depth in _frames(shared_data):
+        head, _, _ = _parts(cal, depth, opt)
+        z_true = head.depth + opt.head_behind_m
+        det = 1.3 * cal.fx * opt.face_width_m / head.depth
+        mono = PartObservation(head.uv, None, 1.0, det)
+        bm = BodyModel(cal, opt)
+        for _ in range(opt.distance_min_samples + 1):
+            out = bm.process(mono, None, None, images=BodyImages(None, np.isfinite(depth), 1.0),
+                             face_px=det)
+        z = out["head"][1][2]
+        blind = BodyModel(cal, opt).process(mono, None, None, face_px=det)["head"][1][2]
+        assert abs(blind / z_true - 1) > 0.2, name
+        good += abs(z / z_true - 1) <= 0.15
+    assert good >= 9, good
+
+
+@pytest.mark.slow
+def test_real_recording_one_camera_head_distance(shared_data):
+    """The whole tracker with colour only on the real Kinect recording (the person is there
+    from the first frame: the colour-only foreground floods 40-60 % of the image, the
+    silhouette is refused by the gate and the face detection gives the distance), against
+    the tracker with depth: the median ratio within 20 % (measured 1.12-1.14) and 90 % of the
+    frames within 25 % (measured 21 %)."""
+    import cv2
+    from dataclasses import replace
+
+    from tracker.pipeline import Tracker, TrackerOptions
+    from tracker.types import Frame
+
+    root = shared_data / "rgbd_kinect_person_upper_body_uva_cv2"
+    K = np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]])
+    cal_d = replace(Calibration.from_fov("rgbd", W, H, 60.0, depth_scale=0.001), K=K)
+    cal_m = replace(Calibration.from_fov("mono", W, H, 60.0), K=K)
+    td, tm = Tracker(cal_d, TrackerOptions(), seed=0), Tracker(cal_m, TrackerOptions(), seed=0)
+    ratio = []
+    for i in range(100):
+        c = cv2.imread(str(root / f"{i:010d}.jpg"))
+        d = cv2.imread(str(root / f"{i:010d}_depth.png"), cv2.IMREAD_UNCHANGED)
+        a = td.process(Frame(i, i / 30.0, c, d)).joints["head"]
+        b = tm.process(Frame(i, i / 30.0, c)).joints["head"]
+        if a is not None and b is not None and a.xyz is not None and b.xyz is not None:
+            ratio.append(b.xyz[2] / a.xyz[2])
+            assert b.confidence <= BodyOptions().mono_confidence
+    ratio = np.array(ratio)
+    assert ratio.size >= 80
+    assert abs(np.median(ratio) - 1) <= 0.2, np.median(ratio)
+    assert np.mean(np.abs(ratio - 1) <= 0.25) >= 0.9

@@ -86,6 +86,19 @@ class HandFinderOptions:
     palm_point: bool = True
     palm_grow: float = 1.5
     palm_top: float = 0.8
+    # occlusion by depth in the face/neck zone: the zone's surface (depth relative to the
+    # head's, in template_cells columns x rows that move and scale with the face box) is
+    # learned at template_rate a frame while both hands are tracked at least template_clear
+    # face widths away from the zone; then a skin pixel there more than template_gap_m nearer
+    # than the learned surface is a hand in front of the face, chin or neck (a hand touching
+    # the chin is only 3-4 cm nearer than the face; the neck lies behind the chin). The
+    # head's depth of that moment is kept as the zone's reference (a hand covering the face
+    # pulls the head's own depth onto the hand)
+    face_template: bool = True
+    template_cells: tuple[int, int] = (8, 12)
+    template_rate: float = 0.1
+    template_gap_m: float = 0.025
+    template_clear: float = 0.5
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -105,6 +118,10 @@ class HandFinderOptions:
                              "behind_m > 0")
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
+        if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
+                or self.template_gap_m <= 0 or self.template_clear < 0:
+            raise ValueError("HandFinderOptions: template_cells >= 1, template_rate in (0, 1], "
+                             "template_gap_m > 0, template_clear >= 0")
 
 
 @dataclass(frozen=True)
@@ -130,11 +147,58 @@ class HandFinder:
         self.clothes: np.ndarray | None = None  # colour shares of the clothing...
         self.face: np.ndarray | None = None  # ...and of the face
         self._parts: list[np.ndarray | None] = [None, None]  # chest, hips
+        self.zone_depth: np.ndarray | None = None  # (rows, cols) learned zone surface - head
+        self.zone_known: np.ndarray | None = None  # (rows, cols) bool
+        self.face_z: float | None = None  # the head's depth while the zone was seen clear
 
     def reset(self) -> None:
-        """Forget the person's clothing and face colours."""
+        """Forget the person's clothing and face colours and the face zone's surface."""
         self.clothes = self.face = None
         self._parts = [None, None]
+        self.zone_depth = self.zone_known = None
+        self.face_z = None
+
+    def _zone_front(self, zone: np.ndarray, depth: np.ndarray, head_depth: float,
+                    box: tuple[float, float, float, float], clear: bool,
+                    fg: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """The zone's pixels nearer than the face's learned surface (a hand in front of it),
+        and the reference depth used; learns the surface first when ``clear``."""
+        o = self.options
+        cols, rows = o.template_cells
+        if self.zone_depth is None:
+            self.zone_depth = np.zeros((rows, cols))
+            self.zone_known = np.zeros((rows, cols), bool)
+        bx0, by0, bx1, by1 = box
+        ys, xs = np.nonzero(zone)
+        z = depth[ys, xs]
+        ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
+        iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
+        cell = iy * cols + ix
+        if clear:
+            ok = np.isfinite(z)
+            if fg is not None:
+                ok &= fg[ys, xs]
+            n = np.bincount(cell[ok], minlength=rows * cols)
+            if n.any():
+                mean = np.bincount(cell[ok], weights=z[ok] - head_depth,
+                                   minlength=rows * cols) / np.maximum(n, 1)
+                has = (n > 0).reshape(rows, cols)
+                mean = mean.reshape(rows, cols)
+                old = self.zone_known
+                a = o.template_rate
+                self.zone_depth = np.where(has & old, (1 - a) * self.zone_depth + a * mean,
+                                           np.where(has, mean, self.zone_depth))
+                self.zone_known = old | has
+            self.face_z = head_depth
+        ref = self.face_z if self.face_z is not None else head_depth
+        known = self.zone_known.reshape(-1)[cell]
+        surface = np.where(known, ref + self.zone_depth.reshape(-1)[cell] - o.template_gap_m,
+                           ref - o.front_gap_m)
+        with np.errstate(invalid="ignore"):
+            front = z < surface
+        out = np.zeros_like(zone)
+        out[ys[front], xs[front]] = True
+        return out, ref
 
     def _coarse(self, index: np.ndarray, bits: int) -> np.ndarray:
         cb = min(self.options.clothes_bits, bits)
@@ -217,7 +281,17 @@ class HandFinder:
             nx1 = int(min(W, cx + o.neck_width * w / 2))
             ny0, ny1 = int(max(0, y1)), int(max(0, min(H, cy + h / 2 + o.neck_below * h)))
             zone[ny0:ny1, nx0:nx1] = True
-            if depth is not None and head_depth is not None and depth.shape == m.shape:
+            if use_depth and o.face_template:
+                # the zone is clear when both hands are tracked away from it
+                gx, gy = o.template_clear * w, o.template_clear * h
+                box = (cx - k * w / 2, y0, cx + k * w / 2, max(y1, ny1))
+                clear = len(hands) >= 2 and all(
+                    not (box[0] - gx <= hx <= box[2] + gx and box[1] - gy <= hy <= box[3] + gy)
+                    for hx, hy in hands)
+                front, head_depth = self._zone_front(zone, depth, head_depth, box, clear,
+                                                     foreground)
+                zone &= ~front
+            elif use_depth:
                 with np.errstate(invalid="ignore"):
                     zone &= ~(depth < head_depth - o.front_gap_m)
             m &= ~zone

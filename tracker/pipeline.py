@@ -735,7 +735,9 @@ class Tracker:
         k = self.options.face_zone
         if not (abs(e[0] - (hx + hw / 2)) < k * hw and abs(e[1] - (hy + hh / 2)) < k * hh):
             return ""
-        zh, zt = self.head.state.depth, trk.state.depth
+        # the face's depth while no hand covered it (a hand on the face pulls the head's own)
+        zh = self.finder.face_z if self.finder.face_z is not None else self.head.state.depth
+        zt = trk.state.depth
         if depth_w is not None and zh is not None and zt is not None \
                 and zh - zt > self.options.face_depth_gap:
             return "front"

@@ -8,7 +8,8 @@ named ``head``.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,7 +27,9 @@ def head_options(**overrides) -> TargetOptions:
         colour_lambda=20.0, sigma_depth_m=0.12, model_update=0.03, update_min_bc=0.6,
         lost_bc=0.3, lost_frames=10, min_foreground=0.3,
         # the head box holds hair and, beside it, the wall: its depth is its nearer part
-        depth_quantile=0.3)
+        depth_quantile=0.3,
+        # a hand in front of the face is not the head: samples 12 cm nearer are left out
+        occluder_gate_m=0.12)
     return replace(base, **overrides)
 
 
@@ -34,3 +37,136 @@ class HeadTracker(TargetTracker):
     def __init__(self, options: TargetOptions, hist: HistogramOptions,
                  rng: np.random.Generator) -> None:
         super().__init__("head", options, hist, rng)
+
+    def adjust(self, centre: tuple[float, float], half: tuple[float, float],
+               gain: float, deadband: float = 0.0) -> None:
+        """Move the tracked box ``gain`` of the way towards the box ``centre`` +- ``half``
+        (a confirming detection); of the centre's offset only what lies beyond ``deadband``
+        pixels. Every particle is shifted by the same amount and the reference box is
+        rescaled (in log scale), so the particle cloud keeps its shape and the scale from
+        depth keeps following the distance."""
+        s = self.state
+        if s is None:
+            return
+        e = s.estimate
+        off = np.asarray(centre, float) - e[:2]
+        n = float(np.hypot(*off))
+        d = gain * off * (max(0.0, n - deadband) / n if n > 0 else 0.0)
+        s.particles[:, :2] += d[None, :]
+        e[:2] = e[:2] + d
+        cur = e[2:4] * s.ref_half
+        ok = (cur > 0) & (np.asarray(half, float) > 0)
+        k = np.where(ok, (np.asarray(half, float) / np.where(ok, cur, 1.0)) ** gain, 1.0)
+        s.ref_half = s.ref_half * k
+
+
+@dataclass(frozen=True)
+class HeadBoxOptions:
+    """How a Haar detection becomes the tracked head box, and how the tracked box is kept
+    honest (its place and size) while it is tracked.
+
+    A frontal Haar box frames eyebrows to mouth: the head (with hair) is wider and taller and
+    its centre lies above the box's (``frontal_*``: the tracker's ``head_box_*``). A profile
+    box frames most of the head: its centre is the head's (``profile_*``). With depth the
+    head's width in pixels follows from its distance, since adult head breadth varies little
+    (about 15.5 cm, 5-95 % within 1.5 cm; with hair ``head_width_m``): the box's width is
+    pulled towards ``head_width_m * fx / z`` (``metric_weight``: 0 the detection's size, 1
+    the metric one), z the head's surface depth plus ``centre_behind_m``.
+    """
+
+    #: a frontal box: head width and height in face box widths/heights, and the head's centre
+    #: above the box's centre in face box heights. Measured against the studio's true head
+    #: boxes (six scenarios: width 0.86-1.23, centre -0.09..0.15 face heights above) and the
+    #: real Kinect recording's person mask (0.96, 0.13): the spread is the detector's framing
+    frontal_w: float = 1.05
+    frontal_h: float = 1.3
+    frontal_up: float = 0.1
+    profile_w: float = 0.9
+    profile_h: float = 1.1
+    profile_up: float = 0.0  # in profile box heights
+    head_width_m: float = 0.16
+    centre_behind_m: float = 0.08
+    metric_weight: float = 1.0
+    #: a detection's box is this far wrong at most: the metric width is used within
+    #: [1 / metric_range, metric_range] times the detection's
+    metric_range: float = 2.0
+    # ---- re-check: a Haar search in a small region around the tracked face, every
+    # recheck_every frames, re-centres and re-sizes the head box by recheck_gain
+    recheck_every: int = 5
+    recheck_gain: float = 0.5
+    recheck_pad: float = 0.6  # the region: the face box grown by this many face widths a side
+    recheck_sizes: tuple[float, float] = (0.7, 1.45)  # face widths searched, x the current one
+    recheck_shift: float = 0.5  # a detection's head centre within this many head widths
+    #: ...moves the box only by what lies beyond this many head widths (a detection's centre
+    #: is only as good as its framing, +-0.1 face heights: the filter's own fit is finer)
+    recheck_deadband: float = 0.3
+    recheck_depth_m: float = 0.15  # ...and its depth within this of the head's (with depth)
+    recheck_profile_every: int = 2  # the profile cascade on one re-check in this many
+
+    def __post_init__(self) -> None:
+        if min(self.profile_w, self.profile_h, self.head_width_m) <= 0:
+            raise ValueError("HeadBoxOptions: profile_w, profile_h, head_width_m must be > 0")
+        if not 0 <= self.metric_weight <= 1 or self.metric_range < 1:
+            raise ValueError("HeadBoxOptions: metric_weight in [0, 1], metric_range >= 1")
+        if self.recheck_every < 0 or self.recheck_profile_every < 1:
+            raise ValueError("HeadBoxOptions: recheck_every >= 0 (0: never), "
+                             "recheck_profile_every >= 1")
+        if not 0 < self.recheck_gain <= 1:
+            raise ValueError("HeadBoxOptions.recheck_gain lies in (0, 1]")
+        if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
+            raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
+
+
+def head_box_from_face(box, profile: bool, options: HeadBoxOptions, z: float | None = None,
+                       fx: float | None = None) -> tuple[float, float, float, float]:
+    """The head box ``(cx, cy, half_w, half_h)`` for a face detection ``box`` (x, y, w, h),
+    in the box's pixels (``frontal_*`` or ``profile_*`` factors). With the head's surface
+    depth ``z`` (m) and the
+    focal length ``fx`` (same pixels) the width is pulled towards the metric head width (the
+    height keeps the box's aspect) and the centre's offset above the face scales with it."""
+    x, y, w, h = (float(v) for v in box)
+    fw, fh, up = ((options.profile_w, options.profile_h, options.profile_up) if profile
+                  else (options.frontal_w, options.frontal_h, options.frontal_up))
+    hw, hh = fw * w, fh * h
+    if z is not None and fx and math.isfinite(z) and z > 0 and options.metric_weight > 0:
+        wm = options.head_width_m * fx / (z + options.centre_behind_m)
+        r = float(np.clip(wm / hw, 1.0 / options.metric_range, options.metric_range))
+        k = r ** options.metric_weight
+        hw, hh = hw * k, hh * k
+    # the head's centre lies `up` face heights above the face box's: a share of the head's
+    # height, so that a mis-sized detection's centre follows the corrected size
+    cy = y + h / 2.0 - (up / fh) * hh
+    return (x + w / 2.0, cy, hw / 2.0, hh / 2.0)
+
+
+def recheck_region(face_box, options: HeadBoxOptions, width: int, height: int):
+    """The full-resolution :class:`tracker.face.Region` searched by a re-check of the face box
+    ``face_box`` (x, y, w, h, full pixels): the box grown by ``recheck_pad`` face widths,
+    face widths ``recheck_sizes`` times the box's."""
+    from .face import Region
+
+    x, y, w, h = face_box
+    p = options.recheck_pad * w
+    lo, hi = options.recheck_sizes
+    return Region(int(max(0, math.floor(x - p))), int(max(0, math.floor(y - p))),
+                  int(min(width, math.ceil(x + w + p))), int(min(height, math.ceil(y + h + p))),
+                  lo * w, hi * w)
+
+
+def pick_recheck(candidates, centre, head_w: float, options: HeadBoxOptions,
+                 depths=None, head_depth: float | None = None):
+    """Index of the candidate head box (cx, cy, hw, hh) that confirms the tracked head at
+    ``centre`` (width ``head_w``): the nearest within ``recheck_shift`` head widths and, with
+    depths, within ``recheck_depth_m`` of ``head_depth``; None if none does."""
+    best, best_d = None, math.inf
+    for i, c in enumerate(candidates):
+        d = math.hypot(c[0] - centre[0], c[1] - centre[1])
+        if d > options.recheck_shift * head_w:
+            continue
+        if depths is not None and head_depth is not None:
+            z = depths[i]
+            if z is not None and math.isfinite(z) and abs(z - head_depth) > options.recheck_depth_m:
+                continue
+        if d < best_d:
+            best, best_d = i, d
+    return best

@@ -36,7 +36,8 @@ from .errors import ConfigError
 from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regions
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
-from .head import HeadTracker, head_options
+from .head import (HeadBoxOptions, HeadTracker, head_box_from_face, head_options,
+                   pick_recheck, recheck_region)
 from .histogram import HistogramOptions, bin_image, colour_index
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
@@ -96,6 +97,8 @@ class TrackerOptions:
     head_box_up: float = 0.4  # in face box heights
     head_box_w: float = 1.3
     head_box_h: float = 1.6
+    # profile boxes, the head's size from depth, the periodic Haar re-check of the head box
+    head_box: HeadBoxOptions = field(default_factory=HeadBoxOptions)
     face_width_m: tuple[float, float] = (0.08, 0.30)  # plausible face box widths (with depth)
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
@@ -136,6 +139,7 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0,
+            head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0),
             body=BodyOptions.paper(), name="paper")
 
 
@@ -482,7 +486,7 @@ class Tracker:
                  int(max(0, x0)):int(max(0, min(self.W, x1)))] = True
         return hint
 
-    def _track_head(self, bins, depth_w, fg_w) -> None:
+    def _track_head(self, bins, depth_w, fg_w, col=None) -> None:
         o = self.options
         void = o.histogram.void
         H, W = bins.shape
@@ -506,6 +510,11 @@ class Tracker:
         self._last_head = self.head.box()
         if s.depth is not None:
             self._last_head_depth = s.depth
+        hb = o.head_box
+        if (col is not None and not self.head.lost and hb.recheck_every > 0
+                and s.age % hb.recheck_every == 0):
+            self._recheck_head(col, depth_w, s.age // hb.recheck_every)
+            self._last_head = self.head.box()
         if self.head.lost:
             self.head.reset()
             for h in self.hands.values():
@@ -680,11 +689,8 @@ class Tracker:
         return cv2.resize(g, (16, 16), interpolation=cv2.INTER_AREA).astype(np.float32)
 
     def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
-        s = self.scale
-        x, y, w, h = det.box
-        o = self.options
-        centre = ((x + w / 2) * s, (y + h / 2 - o.head_box_up * h) * s)
-        half = (o.head_box_w * w * s / 2, o.head_box_h * h * s / 2)
+        cx, cy, hw, hh = self._head_box_for(det, depth_w)
+        centre, half = (cx, cy), (hw, hh)
         if not self.head.init(bins, centre, half, depth_w):
             return
         self.skin = SkinModel.from_face(col, det.box, self.options.skin)
@@ -698,6 +704,56 @@ class Tracker:
         self._merge = {h: 0 for h in HANDS}
         self._good = {h: None for h in HANDS}
         self._held = {h: 0 for h in HANDS}
+
+    def _head_box_for(self, det: FaceDetection, depth_w):
+        """The head box (cx, cy, half_w, half_h; working pixels) a face detection implies:
+        :func:`tracker.head.head_box_from_face` with the face's depth (the nearer part of its
+        box's samples, as the head tracker reads its depth)."""
+        from .target import box_depths
+
+        s = self.scale
+        o = self.options
+        x, y, w, h = (v * s for v in det.box)
+        z = None
+        if depth_w is not None:
+            zz = box_depths(depth_w, np.array([[x + w / 2, y + h / 2]]), np.array([[w / 2, h / 2]]),
+                            o.head.depth_grid, o.head.depth_core, o.head.depth_quantile)[0]
+            z = float(zz) if np.isfinite(zz) else None
+        return head_box_from_face((x, y, w, h), det.profile, o.head_box, z,
+                                  self.calibration.fx * s)
+
+    def _recheck_head(self, col, depth_w, count: int) -> None:
+        """Haar in a small region around the tracked face at the face sizes near its own
+        (cheap: the region is a few face widths and the scales few): a detection that agrees
+        with the head (near it, at its depth) re-centres and re-sizes the head box by
+        ``recheck_gain``. Another face farther off (a second person) is not searched for."""
+        from .target import box_depths
+
+        o = self.options
+        hb = o.head_box
+        fb = self._face_box()
+        if fb is None:
+            return
+        inv = 1.0 / self.scale
+        reg = recheck_region(_box_to_full(fb, inv), hb, self.W, self.H)
+        prof = (o.use_profile and self.face._profile is not None
+                and count % hb.recheck_profile_every == 0)
+        dets = self.face.process_regions(col, [reg], None, use_profile=prof)
+        if not dets:
+            return
+        cands = [self._head_box_for(d, depth_w) for d in dets]
+        st = self.head.state
+        depths = None
+        if depth_w is not None and st.depth is not None:
+            depths = box_depths(depth_w, np.array([c[:2] for c in cands]),
+                                np.array([c[2:] for c in cands]), o.head.depth_grid,
+                                o.head.depth_core, o.head.depth_quantile)
+        b = self.head.box()
+        j = pick_recheck(cands, tuple(st.estimate[:2]), b[2], hb, depths, st.depth)
+        if j is None:
+            return
+        c = cands[j]
+        self.head.adjust(c[:2], c[2:], hb.recheck_gain, hb.recheck_deadband * b[2])
 
     def _face_box(self):
         """The face box (working pixels) implied by the tracked head box."""

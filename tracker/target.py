@@ -46,6 +46,10 @@ class TargetOptions:
     # physical size): particle scales are drawn around z_start / z_now
     depth_scale: bool = True
     depth_jump_m: float = 0.25
+    #: > 0: a box's depth is read without the samples more than this nearer than the tracked
+    #: depth (an occluder, e.g. a hand in front of the face, is not the target's surface; what
+    #: lies behind, the wall, still counts against a box that drifts onto it); 0: every sample
+    occluder_gate_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.n_particles < 2:
@@ -65,13 +69,19 @@ class TargetOptions:
 
 
 def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: int,
-               core: float, quantile: float = 0.5) -> np.ndarray:
+               core: float, quantile: float = 0.5, ref: float | None = None,
+               gate: float = 0.0) -> np.ndarray:
     """The ``quantile`` (0.5: the median) of the finite depth samples in the central part of
     each box (NaN if none). A lower quantile reads the target rather than what is seen past
-    its edges when the box is a little off (a head box on hair and the wall behind)."""
+    its edges when the box is a little off (a head box on hair and the wall behind). With
+    ``ref`` and ``gate`` > 0 samples more than ``gate`` nearer than ``ref`` do not count (an
+    occluder in front of the target is not its surface)."""
     idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
     z = depth.reshape(-1)[idx]
     z = np.where(inside, z, np.nan)
+    if ref is not None and gate > 0:
+        with np.errstate(invalid="ignore"):
+            z = np.where(z >= ref - gate, z, np.nan)
     z = np.sort(z, axis=1)  # NaNs sort last
     n = np.sum(np.isfinite(z), axis=1)
     out = np.full(z.shape[0], np.nan)
@@ -182,7 +192,8 @@ class TargetTracker:
             w = np.exp(-o.colour_lambda * (1.0 - bc))
         zs = None
         if o.use_depth and depth is not None and s.depth is not None:
-            zs = box_depths(depth, centres, half, o.depth_grid, o.depth_core, o.depth_quantile)
+            zs = box_depths(depth, centres, half, o.depth_grid, o.depth_core, o.depth_quantile,
+                            s.depth, o.occluder_gate_m)
             dz = (zs - s.depth) / o.sigma_depth_m
             w = w * np.where(np.isfinite(dz), np.exp(-0.5 * np.minimum(dz * dz, 50.0)),
                              o.no_depth_factor)
@@ -205,6 +216,12 @@ class TargetTracker:
         if depth is not None:
             z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
                            o.depth_quantile)[0]
+            if o.occluder_gate_m > 0 and s.depth is not None and np.isfinite(z) \
+                    and z < s.depth - o.occluder_gate_m:
+                # something in front of the target: its samples that are not
+                zg = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
+                                o.depth_quantile, s.depth, o.occluder_gate_m)[0]
+                z = zg if np.isfinite(zg) else z
             # a jump beyond depth_jump_m is not the target moving (30 frames a second) but its
             # box seeing past it (edges, holes, depth offset from colour): ignored
             # (unless the jump persists: then the old depth was the wrong one)

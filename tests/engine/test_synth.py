@@ -453,7 +453,8 @@ def test_region_only_colour_path_matches_the_plain_full_frame_pipeline():
     main, other = src._skeletons(60.0)
     layer = src._layer(view, 0, (main, other))
     assert layer.roi is not None
-    fast = src._capture_color(view, [layer], np.random.default_rng(1), 1.0, None, None)
+    fast = src._capture_color(view, [layer], view.sensor.noise.draw(np.random.default_rng(1)), 1.0,
+                              None, None)
     full = view.bg_color.copy()
     composite(view.bg_color, view.bg_z, layer, full, None)
     plain = view.sensor.capture(view.cam.to_raw(full), np.random.default_rng(1))

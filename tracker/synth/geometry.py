@@ -426,3 +426,59 @@ def segments_hit_capsule(o: np.ndarray, D: np.ndarray, pa: np.ndarray, pb: np.nd
     diff = w0[None, :] + D * s[:, None] - e[None, :] * t[:, None]
     return np.einsum("ij,ij->i", diff, diff) < np.float32(r * r)
 
+
+
+def segments_hit_prims(o: np.ndarray, D: np.ndarray, k: np.ndarray, prims: list[Prim],
+                       is_ell: np.ndarray) -> np.ndarray:
+    """Does segment ``o + s D[n]`` (s in [0, 1]) cross primitive ``prims[k[n]]``? One pass over
+    all (segment, primitive) pairs: :func:`segments_hit_ellipsoid` and
+    :func:`segments_hit_capsule` with each pair's parameters gathered."""
+    f32 = np.float32
+    o = np.asarray(o, f32)
+    out = np.zeros(len(k), bool)
+    ke = is_ell[k]
+    ie, ic = np.flatnonzero(ke), np.flatnonzero(~ke)
+    if ie.size:
+        P = len(prims)
+        M = np.zeros((P, 3, 3), f32)
+        OP = np.zeros((P, 3), f32)
+        for j, p in enumerate(prims):
+            if is_ell[j]:
+                M[j] = (p.R.T / np.asarray(p.radii)[:, None]).astype(f32)
+                OP[j] = M[j] @ (o - p.c.astype(f32))
+        kj = k[ie]
+        Dn = D[ie]
+        dp = [Dn[:, 0] * M[kj, i, 0] + Dn[:, 1] * M[kj, i, 1] + Dn[:, 2] * M[kj, i, 2] for i in range(3)]
+        op = OP[kj]
+        a = dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]
+        b = dp[0] * op[:, 0] + dp[1] * op[:, 1] + dp[2] * op[:, 2]
+        cc = np.einsum("ij,ij->i", op, op) - f32(1.0)
+        h = b * b - a * cc
+        sq = np.sqrt(np.maximum(h, 0))
+        out[ie] = (h > 0) & ((-b - sq) < a) & ((-b + sq) > 0)
+    if ic.size:
+        P = len(prims)
+        PA = np.zeros((P, 3), f32)
+        E = np.zeros((P, 3), f32)
+        RR = np.zeros(P, f32)
+        for j, p in enumerate(prims):
+            if not is_ell[j]:
+                PA[j] = p.a
+                E[j] = (p.b - p.a).astype(f32)
+                RR[j] = p.r * p.r
+        kj = k[ic]
+        Dn = D[ic]
+        e = E[kj]
+        w0 = o[None, :] - PA[kj]
+        a = np.einsum("ij,ij->i", Dn, Dn)
+        b = np.einsum("ij,ij->i", Dn, e)
+        c = np.einsum("ij,ij->i", e, e)
+        d = np.einsum("ij,ij->i", Dn, w0)
+        ee = np.einsum("ij,ij->i", e, w0)
+        den = np.maximum(a * c - b * b, f32(1e-9))
+        s = np.clip((b * ee - c * d) / den, 0, 1)
+        t = np.clip((b * s + ee) / np.maximum(c, f32(1e-9)), 0, 1)
+        s = np.clip((b * t - d) / np.maximum(a, f32(1e-9)), 0, 1)
+        diff = w0 + Dn * s[:, None] - e * t[:, None]
+        out[ic] = np.einsum("ij,ij->i", diff, diff) < RR[kj]
+    return out

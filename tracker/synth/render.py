@@ -197,17 +197,18 @@ def _texture_coords(tab: _PrimTable, g: int, ps, k: np.ndarray):
 
 
 def shade(tab: _PrimTable, looks: dict[int, Look], light: Lighting, pid: np.ndarray,
-          px: np.ndarray, py: np.ndarray, pz: np.ndarray) -> np.ndarray:
+          px: np.ndarray, py: np.ndarray, pz: np.ndarray, ranks: np.ndarray | None = None) -> np.ndarray:
     """Linear colour (3,N) of the visible points (``px``, ``py``, ``pz``) (camera frame) of
     primitives ``pid``, which come sorted by ``tab.rank[pid]`` (by group, then primitive):
-    normals and the light in one pass over all points (ellipsoids per run, capsules' parameters
-    gathered per point), albedo one call per person and material (a contiguous run). Coordinates are kept as separate rows: numpy is
+    normals per primitive run with constant parameters, the light in one pass over all points, albedo one call per person and material (a contiguous run). Coordinates are kept as separate rows: numpy is
     slow on the short last axis of (N,3) arrays."""
     f32 = np.float32
     N = px.size
     p = (px, py, pz)
     P = len(tab.perm)
-    runs = np.searchsorted(tab.rank[pid], np.arange(P + 1))  # rank r: points runs[r]:runs[r+1]
+    if ranks is None:
+        ranks = tab.rank[pid]
+    runs = np.searchsorted(ranks, np.arange(P + 1))  # rank r: points runs[r]:runs[r+1]
     gstart = np.searchsorted(tab.group[tab.perm], np.arange(len(tab.keys) + 1))
     bounds = runs[gstart]  # group g: points bounds[g]:bounds[g+1]
     nrm = [np.empty(N, f32) for _ in range(3)]
@@ -226,14 +227,15 @@ def shade(tab: _PrimTable, looks: dict[int, Look], light: Lighting, pid: np.ndar
                 q = [np.zeros(N, f32) for _ in range(3)]
             for j in range(3):
                 q[j][s:e] = d[0] * f32(M[0, j]) + d[1] * f32(M[1, j]) + d[2] * f32(M[2, j])
-    ic = np.flatnonzero(~tab.is_ell[pid])
-    if ic.size:
-        k = pid[ic]
-        rel = [p[i][ic] - tab.A[i][k] for i in range(3)]
+    for r, k in enumerate(tab.perm):  # capsules: one run each, constant axis
+        s, e = int(runs[r]), int(runs[r + 1])
+        if s == e or tab.is_ell[k]:
+            continue
+        rel = [p[i][s:e] - tab.A[i][k] for i in range(3)]
         ba = [tab.B[i][k] for i in range(3)]
         h = np.clip((rel[0] * ba[0] + rel[1] * ba[1] + rel[2] * ba[2]) * tab.inv_bb[k], 0.0, 1.0)
         for i in range(3):
-            nrm[i][ic] = rel[i] - h * ba[i]
+            nrm[i][s:e] = rel[i] - h * ba[i]
     inv = 1.0 / np.maximum(np.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]), f32(1e-9))
     nrm = [c * inv for c in nrm]
     alb = np.empty((3, N), f32)
@@ -415,22 +417,20 @@ def _cast_sil(cam, run: list[Prim], boxes: list, b) -> np.ndarray:
     return t
 
 
-def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
-                  silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> PersonLayer:
-    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``.
-    Runs of a part's small capsules (boxes up to ``batch_px`` pixels) are cast in one call."""
-    boxes = prim_boxes(cam, prims)
-    valid = [b for b in boxes if b is not None]
+def _union_roi(box_lists) -> tuple[int, int, int, int] | None:
+    valid = [b for boxes in box_lists for b in boxes if b is not None]
     if not valid:
-        return PersonLayer(roi=None, prims=prims)
-    u0 = min(b[0] for b in valid)
-    v0 = min(b[1] for b in valid)
-    u1 = max(b[2] for b in valid)
-    v1 = max(b[3] for b in valid)
-    h, w = v1 - v0, u1 - u0
-    zbuf = np.full((h, w), INF, np.float32)
-    pid = np.full((h, w), -1, np.int16)
-    sil: dict[str, tuple[list, list]] = {}
+        return None
+    return (min(b[0] for b in valid), min(b[1] for b in valid), max(b[2] for b in valid),
+            max(b[3] for b in valid))
+
+
+def _cast_into(cam: VirtualCamera, prims: list[Prim], boxes: list, zbuf: np.ndarray, pid: np.ndarray,
+               roi: tuple[int, int, int, int], first: int, sil: dict, silhouette_parts: tuple[str, ...],
+               batch_px: int) -> None:
+    """z-buffer ``prims`` into ``zbuf``/``pid`` (the canvas box ``roi``); primitive ``j`` of the
+    list is id ``first + j``; silhouette pixels of ``silhouette_parts`` go to ``sil``."""
+    u0, v0 = roi[0], roi[1]
     for k, n, b in _cast_runs(prims, boxes, batch_px):
         bu0, bv0, bu1, bv1 = b
         xn = cam.xn[bu0:bu1]
@@ -446,18 +446,18 @@ def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look],
             if ts is not None:
                 t = ts.min(axis=0)
                 # the first of equal depths, as one call after the other would keep it
-                np.copyto(sub_id, (k + ts.argmin(axis=0)).astype(np.int16), where=t < sub_z)
+                np.copyto(sub_id, (first + k + ts.argmin(axis=0)).astype(np.int16), where=t < sub_z)
                 np.minimum(sub_z, t, out=sub_z)
             else:  # a ray along an axis: one at a time, in their own boxes
                 for j in range(k, k + n):
-                    _cast_one(cam, prims[j], j, boxes[j], zbuf, pid, u0, v0)
+                    _cast_one(cam, prims[j], first + j, boxes[j], zbuf, pid, u0, v0)
                 t = _cast_sil(cam, run, [boxes[j] for j in range(k, k + n)], b)
         else:
             if p.kind == ELLIPSOID:
                 t = cast_ellipsoid(xn, yn, p.c, p.R, p.radii)
             else:
                 t = cast_capsule(xn, yn, p.a, p.b, p.r)
-            np.copyto(sub_id, np.int16(k), where=t < sub_z)  # ties keep the earlier primitive
+            np.copyto(sub_id, np.int16(first + k), where=t < sub_z)  # ties keep the earlier primitive
             np.minimum(sub_z, t, out=sub_z)
         if p.owner == 0 and p.part in silhouette_parts:
             fi = np.flatnonzero(t < INF)
@@ -466,23 +466,83 @@ def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look],
                 s = sil.setdefault(p.part, ([], []))
                 s[0].append(fi - rr * t.shape[1] + bu0)
                 s[1].append(rr + bv0)
+
+
+def _shade_into(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
+                zbuf: np.ndarray, pid: np.ndarray, color: np.ndarray, roi, fi: np.ndarray) -> None:
+    """Shade the pixels ``fi`` (flat indices into the ``roi`` box) of ``color``."""
+    if not fi.size:
+        return
+    u0, v0, u1, v1 = roi
+    w = u1 - u0
+    k = pid.reshape(-1)[fi].astype(np.intp)
+    tab = _PrimTable(prims)
+    rk = tab.rank[k]
+    order = np.argsort(rk, kind="stable")
+    fi, k = fi[order], k[order]
+    rr = fi // w
+    cc = fi - rr * w
+    t = zbuf.reshape(-1)[fi]
+    out = shade(tab, looks, light, k, cam.xn[u0 + cc] * t, cam.yn[v0 + rr] * t, t, rk[order])
+    flat = color.reshape(-1, 3)
+    for c in range(3):
+        flat[fi, c] = out[c]
+
+
+def _silhouettes(sil: dict) -> dict:
+    return {k: (np.concatenate(v[0]), np.concatenate(v[1])) for k, v in sil.items()}
+
+
+def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
+                  silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> PersonLayer:
+    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``.
+    Runs of a part's small capsules (boxes up to ``batch_px`` pixels) are cast in one call."""
+    boxes = prim_boxes(cam, prims)
+    roi = _union_roi([boxes])
+    if roi is None:
+        return PersonLayer(roi=None, prims=prims)
+    h, w = roi[3] - roi[1], roi[2] - roi[0]
+    zbuf = np.full((h, w), INF, np.float32)
+    pid = np.full((h, w), -1, np.int16)
+    sil: dict[str, tuple[list, list]] = {}
+    _cast_into(cam, prims, boxes, zbuf, pid, roi, 0, sil, silhouette_parts, batch_px)
     color = np.zeros((h, w, 3), np.float32)
-    fi = np.flatnonzero(pid >= 0)  # flat indices: much faster than 2-D nonzero and gathers
-    if fi.size:
-        k = pid.reshape(-1)[fi].astype(np.intp)
-        tab = _PrimTable(prims)
-        order = np.argsort(tab.rank[k], kind="stable")
-        fi, k = fi[order], k[order]
-        rr = fi // w
-        cc = fi - rr * w
-        t = zbuf.reshape(-1)[fi]
-        out = shade(tab, looks, light, k, cam.xn[u0 + cc] * t, cam.yn[v0 + rr] * t, t)
-        flat = color.reshape(-1, 3)
-        for c in range(3):
-            flat[fi, c] = out[c]
-    silhouettes = {k: (np.concatenate(v[0]), np.concatenate(v[1])) for k, v in sil.items()}
-    return PersonLayer(roi=(u0, v0, u1, v1), color=color, z=zbuf, pid=pid, prims=prims,
-                       silhouettes=silhouettes)
+    # flat indices: much faster than 2-D nonzero and gathers
+    _shade_into(cam, prims, looks, light, zbuf, pid, color, roi, np.flatnonzero(pid >= 0))
+    return PersonLayer(roi=roi, color=color, z=zbuf, pid=pid, prims=prims,
+                       silhouettes=_silhouettes(sil))
+
+
+def render_people_shared(cam: VirtualCamera, still: list[Prim], moving: list[list[Prim]],
+                         looks: dict[int, Look], light: Lighting,
+                         silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> list[PersonLayer]:
+    """The layers of several instants (motion-blur sub-frames) whose primitives ``still`` are the
+    same in all of them and ``moving[j]`` differ: the still ones are cast and shaded once, each
+    instant adds its moving ones. Layer ``j`` has the primitives ``still + moving[j]`` and the same
+    pixels as :func:`render_people` of that list (all layers share one region, the union)."""
+    sb = prim_boxes(cam, still)
+    mbs = [prim_boxes(cam, mv) for mv in moving]
+    roi = _union_roi([sb] + mbs)
+    if roi is None:
+        return [PersonLayer(roi=None, prims=still + mv) for mv in moving]
+    h, w = roi[3] - roi[1], roi[2] - roi[0]
+    zbuf0 = np.full((h, w), INF, np.float32)
+    pid0 = np.full((h, w), -1, np.int16)
+    sil0: dict[str, tuple[list, list]] = {}
+    _cast_into(cam, still, sb, zbuf0, pid0, roi, 0, sil0, silhouette_parts, batch_px)
+    color0 = np.zeros((h, w, 3), np.float32)
+    _shade_into(cam, still, looks, light, zbuf0, pid0, color0, roi, np.flatnonzero(pid0 >= 0))
+    S = len(still)
+    layers = []
+    for mv, mb in zip(moving, mbs):
+        prims = still + mv
+        zbuf, pid, color = zbuf0.copy(), pid0.copy(), color0.copy()
+        sil = {k: (list(v[0]), list(v[1])) for k, v in sil0.items()}
+        _cast_into(cam, mv, mb, zbuf, pid, roi, S, sil, silhouette_parts, batch_px)
+        _shade_into(cam, prims, looks, light, zbuf, pid, color, roi, np.flatnonzero(pid >= S))
+        layers.append(PersonLayer(roi=roi, color=color, z=zbuf, pid=pid, prims=prims,
+                                  silhouettes=_silhouettes(sil)))
+    return layers
 
 
 def composite(bg_color: np.ndarray, bg_z: np.ndarray, layer: PersonLayer,

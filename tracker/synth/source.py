@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,9 +25,8 @@ from ..sources.base import Source, SourceInfo
 from .appearance import Look, sample_look
 from .body import BodyDims, Skeleton, pose_skeleton
 from .camera import VirtualCamera
-from .geometry import (ELLIPSOID, rot_x, rot_z, segments_hit_capsule, segments_hit_ellipsoid,
-                       transform_prims)
-from .render import Lighting, PersonLayer, render_people
+from .geometry import ELLIPSOID, rot_x, rot_z, segments_hit_prims, transform_prims
+from .render import Lighting, PersonLayer, render_people, render_people_shared
 from .room import Room, build_room, render_room
 from .scenarios import SCENARIOS, Plan, Stage, build_plan, check_scenario
 from .sensor import ColorSensor, DepthSensor
@@ -55,6 +55,13 @@ class StudioOptions:
     mono_jpeg_quality: tuple[int, int] = (78, 92)  # a webcam's MJPEG quality range (0, 0: none)
     blur_step_px: float = 4.0  # a hand moving more than this during the exposure adds a sub-sample
     max_subsamples: int = 5
+    # a primitive whose image (and texture) moves less than this during the exposure is drawn
+    # once per frame, not once per sub-frame (blur that small is lost in the lens's blur)
+    still_px: float = 0.25
+    # render a stereo rig's two cameras at the same time (the right one on a second thread;
+    # numpy and OpenCV release the GIL): the same bytes, about 1.5x the frames a second on two
+    # free cores, the same CPU time
+    parallel_views: bool = True
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
     head_row_offset: float = 0.23  # the camera aims the head this share of the height above centre
     shadow_strength: float = 0.8  # share of the direct light the people's shadows take away
@@ -94,6 +101,7 @@ class _View:
         self.sensor: ColorSensor | None = None
         self.cache_key = None
         self.cache_full = self.cache_sig = self.cache_mult = None
+        self.frame_buf: np.ndarray | None = None
 
     def prepare_shadows(self, step: int) -> None:
         """A coarse grid of the room's points, for casting the people's shadows."""
@@ -123,14 +131,19 @@ class _View:
         ell = np.array([p.kind == ELLIPSOID for p in prims])
         E0 = np.array([p.c if e else p.a for p, e in zip(prims, ell)], np.float64)
         E1 = np.array([p.c if e else p.b for p, e in zip(prims, ell)], np.float64)
-        rr = np.array([float(np.max(p.radii)) if e else p.r for p, e in zip(prims, ell)])
+        rr = np.array([0.0 if e else p.r for p, e in zip(prims, ell)])
+        if ell.any():
+            rr[ell] = np.array([p.radii for p, e in zip(prims, ell) if e], np.float64).max(axis=1)
         C = 0.5 * (E0 + E1)
         R = rr + 0.5 * np.linalg.norm(E1 - E0, axis=1)
         cen = C.mean(axis=0).astype(np.float32)
         rad = float(np.max(np.linalg.norm(C - cen, axis=1) + R))
-        sp = (D @ (cen - L)) / dd
-        close = L + D * sp[:, None]
-        dist2 = np.einsum("ij,ij->i", close - cen, close - cen)
+        # the segments that pass within `rad` of the people's centre: the squared distance of
+        # the nearest point is |L - cen|^2 - (D . (cen - L))^2 / |D|^2
+        dw = D @ (cen - L)
+        sp = dw / dd
+        wl = cen - L
+        dist2 = np.float32(wl @ wl) - dw * sp
         cand = np.nonzero((sp > 0) & (sp < 1) & (dist2 < rad * rad) & (self.grid_direct > 0.02))[0]
         if cand.size == 0:
             return None
@@ -144,14 +157,9 @@ class _View:
         toward = ((W / np.maximum(dist, 1e-9)[:, None]).astype(np.float32) @ self.grid_U[cand].T
                   > (cos_half - 1e-4).astype(np.float32)[:, None])
         toward[inside] = True
+        kk, jj = np.nonzero(toward)  # the (primitive, segment) pairs to test, all at once
         hit = np.zeros(cand.size, bool)
-        for k in np.flatnonzero(toward.any(axis=1)):
-            p = prims[k]
-            idx = np.flatnonzero(toward[k])
-            if ell[k]:
-                hit[idx] |= segments_hit_ellipsoid(L, Dc[idx], p.c, p.R, p.radii)
-            else:
-                hit[idx] |= segments_hit_capsule(L, Dc[idx], p.a, p.b, p.r)
+        hit[jj[segments_hit_prims(L, Dc[jj], kk, prims, ell)]] = True
         if not hit.any():
             return None
         gh, gw = self.grid_shape
@@ -323,6 +331,7 @@ class SyntheticSource(Source):
         self._layer_cache: dict[int, tuple] = {}
         self._skel_cache: dict[float, tuple] = {}
         self._t0: float | None = None
+        self._pool: ThreadPoolExecutor | None = None
 
     # ------------------------------------------------------------------ set-up
     def _cameras(self, rng: np.random.Generator):
@@ -404,7 +413,7 @@ class SyntheticSource(Source):
                                       self.other_look.short_sleeves, 1)
         return main, other
 
-    def _layer(self, view: _View, k: int, skels) -> PersonLayer:
+    def _prims(self, view: _View, k: int, skels) -> list:
         prims = []
         for s in skels:
             if s is not None:
@@ -412,8 +421,60 @@ class SyntheticSource(Source):
         if k > 0:
             Rv = view.R_wc @ self.R_cam.T
             prims = transform_prims(prims, Rv, view.t_wc)
-        return render_people(view.cam, prims, {0: self.look, 1: self.other_look}, view.light,
-                             silhouette_parts=BOXED if k == 0 else ())
+        return prims
+
+    def _layer(self, view: _View, k: int, skels) -> PersonLayer:
+        return render_people(view.cam, self._prims(view, k, skels), {0: self.look, 1: self.other_look},
+                             view.light, silhouette_parts=BOXED if k == 0 else ())
+
+    def _layers(self, view: _View, k: int, times: list[float], sk_at: dict, f: float) -> list[PersonLayer]:
+        """The people's layer at each sub-frame time; the primitives that stay still during the
+        exposure (by ``still_px``) are drawn once, at the frame's own time ``f``."""
+        if len(times) == 1:
+            return [self._layer(view, k, sk_at[times[0]])]
+        per_t = [self._prims(view, k, sk_at[t]) for t in times]
+        mid = self._prims(view, k, sk_at[f]) if f not in times else per_t[times.index(f)]
+        still = self._still(view, per_t[0], per_t[-1], mid) if self.o.still_px > 0 else None
+        looks = {0: self.look, 1: self.other_look}
+        sil = BOXED if k == 0 else ()
+        if still is None or not still.any():
+            return [render_people(view.cam, pr, looks, view.light, silhouette_parts=sil) for pr in per_t]
+        return render_people_shared(view.cam, [p for p, st in zip(mid, still) if st],
+                                    [[p for p, st in zip(pr, still) if not st] for pr in per_t],
+                                    looks, view.light, silhouette_parts=sil)
+
+    def _still(self, view: _View, a: list, b: list, mid: list) -> np.ndarray | None:
+        """Which primitives move less than ``still_px`` canvas pixels between the exposure's first
+        and last sub-frame (``a``, ``b``): their points (an ellipsoid's centre and axis ends, a
+        capsule's ends) and, for the body-textured materials, those points carried by the body's
+        texture frame. ``None`` when the lists do not match (someone enters or leaves)."""
+        if not (len(a) == len(b) == len(mid)) or any(
+                p.kind != q.kind or p.part != q.part or p.owner != q.owner for p, q in zip(a, b)):
+            return None
+        cam = view.cam
+        pa, pb, npts = [], [], []
+        for p, q in zip(a, b):
+            if p.kind == ELLIPSOID:
+                ea = [p.c] + [p.c + p.R[:, j] * p.radii[j] for j in range(3)]
+                eb = [q.c] + [q.c + q.R[:, j] * q.radii[j] for j in range(3)]
+            else:
+                ea, eb = [p.a, p.b], [q.a, q.b]
+            if p.material in ("shirt", "skin") and p.tex_o is not None:
+                # the same surface points, moved with the texture frame from a to b
+                eb = eb + [q.tex_o + q.tex_R @ (p.tex_R.T @ (x - p.tex_o)) for x in ea]
+                ea = ea + ea
+            pa.extend(ea)
+            pb.extend(eb)
+            npts.append(len(ea))
+        A = np.array(pa)
+        B = np.array(pb)
+        if (A[:, 2] <= 0.05).any() or (B[:, 2] <= 0.05).any():
+            return None
+        d = np.hypot(cam.fx * (A[:, 0] / A[:, 2] - B[:, 0] / B[:, 2]),
+                     cam.fy * (A[:, 1] / A[:, 2] - B[:, 1] / B[:, 2]))
+        ends = np.cumsum(npts)
+        moved = np.maximum.reduceat(d, ends - np.asarray(npts))
+        return moved < self.o.still_px
 
     def _subsamples(self, i: int, main: Skeleton | None) -> list[float]:
         if main is None or self.o.shutter <= 0:
@@ -478,27 +539,49 @@ class SyntheticSource(Source):
         gain = 1.0 if self.plan.gain is None else float(self.plan.gain[i])
         tint = None if self.plan.tint is None else np.asarray(self.plan.tint[i], np.float32)
         ramp = None if self.plan.ramp is None else float(self.plan.ramp[i])
-        images = []
-        depth = None
-        gt_layer = None
+        # the random fields in the order one view after the other would draw them (so that the
+        # views can be rendered at the same time and the bytes stay the same)
+        noises = []
+        depth_fields = None
         for k, view in enumerate(self.views):
-            layers = [self._layer(view, k, sk_at[t]) for t in times]
-            if k == 0:
-                gt_layer = layers[times.index(float(i))] if float(i) in times else None
-            img = self._capture_color(view, layers, rng, gain, tint, ramp)
-            if self.kind == "mono" and self._jpeg_quality:
-                # a webcam's MJPEG stream: blocky chroma and ringing at edges
-                ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self._jpeg_quality])
-                img = cv2.imdecode(buf, cv2.IMREAD_COLOR) if ok else img
-            images.append(img)
+            noises.append(view.sensor.noise.draw(rng))
             if k == 0 and self.kind == "rgbd":
-                depth = self._capture_depth(view, layers[len(layers) // 2], rng)
+                depth_fields = (self.depth_sensor.noise.draw(rng), self.depth_sensor.uniform.draw(rng))
+        jobs = [(k, view) for k, view in enumerate(self.views)]
+        pending = None
+        if len(jobs) > 1 and self.o.parallel_views:  # the right camera on a second thread
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="studio-view")
+            k1, v1 = jobs.pop()
+            pending = self._pool.submit(self._view_image, v1, k1, times, sk_at, float(i), noises[k1],
+                                        gain, tint, ramp)
+        out = [self._view_image(v, k, times, sk_at, float(i), noises[k], gain, tint, ramp)
+               for k, v in jobs]
+        if pending is not None:
+            out.append(pending.result())
+        images = [img for _, img in out]
+        layers = out[0][0]
+        gt_layer = layers[times.index(float(i))] if float(i) in times else None
+        depth = None
+        if self.kind == "rgbd":
+            depth = self._capture_depth(self.views[0], layers[len(layers) // 2], *depth_fields)
         if gt_layer is not None:  # the ground truth is worked out when asked for
             self._layer_cache[i] = (main, gt_layer)
             if len(self._layer_cache) > 4:
                 self._layer_cache.pop(next(iter(self._layer_cache)))
         return Frame(index=i, t=i / FPS, color=images[0], depth=depth,
                      right=images[1] if self.kind == "stereo" else None)
+
+    def _view_image(self, view: _View, k: int, times: list[float], sk_at: dict, f: float,
+                    noise: np.ndarray, gain: float, tint, ramp) -> tuple[list[PersonLayer], np.ndarray]:
+        """One camera's people layers and colour image (touches only this view's state)."""
+        layers = self._layers(view, k, times, sk_at, f)
+        img = self._capture_color(view, layers, noise, gain, tint, ramp)
+        if self.kind == "mono" and self._jpeg_quality:
+            # a webcam's MJPEG stream: blocky chroma and ringing at edges
+            ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self._jpeg_quality])
+            img = cv2.imdecode(buf, cv2.IMREAD_COLOR) if ok else img
+        return layers, img
 
     # ------------------------------------------------------------------ sensors
     def _ramp(self, ramp: float | None) -> np.ndarray | None:
@@ -507,7 +590,7 @@ class SyntheticSource(Source):
         x = np.linspace(-1, 1, self.width, dtype=np.float32)
         return (1 + np.float32(ramp) * x)[None, :]
 
-    def _capture_color(self, view: _View, layers: list[PersonLayer], rng: np.random.Generator,
+    def _capture_color(self, view: _View, layers: list[PersonLayer], noise: np.ndarray,
                        gain: float, tint: np.ndarray | None, ramp: float | None) -> np.ndarray:
         """The static room's pre-blurred raw image, with only the people's region redone."""
         sen = view.sensor
@@ -619,23 +702,25 @@ class SyntheticSource(Source):
                     ps += np.float32(o.read_noise ** 2)
                     cv2.sqrt(ps, ps)
                     redo = (slice(iv0, iv1), slice(iu0, iu1), part, ps)
-        noise = sen.noise.draw(rng)
-        img = cv2.multiply(view.cache_sig, noise)  # the room's noise, then its signal
+        if view.frame_buf is None:  # one float image per view, reused every frame
+            view.frame_buf = np.empty(view.cache_sig.shape, np.float32)
+        img = cv2.multiply(view.cache_sig, noise, dst=view.frame_buf)  # the room's noise, then its signal
         img += view.cache_full
         if redo is not None:  # the people's region: its own signal and noise level
             rows, cols, part, ps = redo
             out = img[rows, cols]
             np.multiply(ps, noise[rows, cols], out=out)
             out += part
-        np.maximum(img, 0, out=img)
+        # clip at a tiny positive level rather than 0: np.power is much slower on zeros, and
+        # anything below (0.5 / 255) ** 2.2 still becomes 0
+        np.maximum(img, np.float32(1e-12), out=img)
         np.power(img, np.float32(1 / 2.2), out=img)  # (a little faster than cv2.pow, same bytes)
         return cv2.convertScaleAbs(img, alpha=255.0)
 
-    def _capture_depth(self, view: _View, layer: PersonLayer, rng: np.random.Generator) -> np.ndarray:
+    def _capture_depth(self, view: _View, layer: PersonLayer, N: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Depth over the precomputed room; ``N``, ``U``: this frame's normal and uniform fields."""
         ds = self.depth_sensor
         o = ds.o
-        N = ds.noise.draw(rng)
-        U = ds.uniform.draw(rng)
         noisy = view.kz2_bg * N
         noisy += view.bg_z
         bad = view.static_bad | (U < view.thr_bg)
@@ -741,6 +826,9 @@ class SyntheticSource(Source):
     def close(self) -> None:
         self._gt_cache.clear()
         self._layer_cache.clear()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 def _ro(a) -> np.ndarray:

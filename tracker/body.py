@@ -124,11 +124,15 @@ class BodyOptions:
     # hand_quantile (the hand is the nearest surface there); the tracker's depth when fewer
     # than hand_min_pixels remain
     hand_surface: bool = True
-    hand_box_m: float = 0.06  # the hand's core (a palm is about 8.5 cm broad)
+    hand_box_m: float = 0.08  # about a palm's breadth (8.5 cm)
     hand_gate_m: float = 0.25
     hand_mad_k: float = 3.0
     hand_quantile: float = 0.2
     hand_min_pixels: int = 6
+    # ... smoothed over frames like the trackers' own depth: this share of the new
+    # measurement; a change beyond hand_jump_m (a new hand, a jump) is taken at once
+    hand_smooth: float = 0.5
+    hand_jump_m: float = 0.10
     mono_confidence: float = 0.4
     # the head's silhouette breadth: head breadth (maximum, above the ears) about 0.155 m for
     # adults (ANSUR: men ~15.7 cm, women ~15.0 cm) plus hair; the silhouette's widest rows
@@ -168,9 +172,11 @@ class BodyOptions:
         if not 0 < self.arm_quantile <= 1:
             raise ValueError("BodyOptions.arm_quantile lies in (0, 1]")
         if self.hand_box_m <= 0 or self.hand_gate_m <= 0 or self.hand_mad_k <= 0 \
-                or not 0 <= self.hand_quantile <= 1 or self.hand_min_pixels < 1:
+                or not 0 <= self.hand_quantile <= 1 or self.hand_min_pixels < 1 \
+                or not 0 < self.hand_smooth <= 1 or self.hand_jump_m < 0:
             raise ValueError("BodyOptions: hand_box_m, hand_gate_m and hand_mad_k > 0, "
-                             "hand_quantile in [0, 1], hand_min_pixels >= 1")
+                             "hand_quantile in [0, 1], hand_min_pixels >= 1, hand_smooth in "
+                             "(0, 1], hand_jump_m >= 0")
         if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
                 or self.distance_history < 1 or self.distance_min_samples < 1 \
                 or self.detection_history < 1:
@@ -351,6 +357,7 @@ class BodyModel:
         self._reach: dict[str, deque[float]] = {
             s: deque(maxlen=self.options.arm_history) for s in SIDES}
         self._last_elbow: dict[str, np.ndarray | None] = {s: None for s in SIDES}
+        self._hand_z: dict[str, float | None] = {s: None for s in SIDES}  # smoothed surfaces
         self._images: BodyImages | None = None
         self._k: float | None = None  # size_factor's value until a reach is added
         # one camera: the face detection the head was started from, and the head distances
@@ -372,6 +379,7 @@ class BodyModel:
         for d in self._reach.values():
             d.clear()
         self._last_elbow = {s: None for s in SIDES}
+        self._hand_z = {s: None for s in SIDES}
         self._images = None
         self._k = None
         self._det_px = None
@@ -803,6 +811,7 @@ class BodyModel:
                         xyz = self._point(part.uv, part.depth + o.hand_behind_m)
                     out[name] = (part.uv, xyz, part.confidence)
             self._last_elbow = {s: None for s in SIDES}
+            self._hand_z = {s: None for s in SIDES}
             return out
         mono = head.depth is None
         if mono:
@@ -869,6 +878,7 @@ class BodyModel:
             out[f"{side}_shoulder"] = (None, sh, base_c)
             if part is None:
                 self._last_elbow[side] = None
+                self._hand_z[side] = None
                 continue
             if part.depth is None:
                 prefer = float(sh[2]) - o.hand_forward_m
@@ -885,6 +895,10 @@ class BodyModel:
                 z_surf = part.depth
                 if images is not None and o.hand_surface:
                     z_surf = self._hand_surface(images, part.uv, part.depth)
+                    prev = self._hand_z[side]
+                    if prev is not None and abs(z_surf - prev) <= o.hand_jump_m:
+                        z_surf = (1 - o.hand_smooth) * prev + o.hand_smooth * z_surf
+                    self._hand_z[side] = z_surf
                 z_hand = z_surf + o.hand_behind_m
                 hc = part.confidence
             hand = self._point(part.uv, z_hand)

@@ -110,3 +110,32 @@ def test_near_speckles_are_rejected():
     # without the robust rejection the nearer quantile would follow them
     loose = BodyOptions(hand_mad_k=1e6)
     assert _hand_z(depth, fg, uv, z, loose) < z + o.hand_behind_m - 0.03
+
+
+def test_hand_depth_smoothed_over_frames_and_jumps_taken_at_once():
+    """Frame after frame of noisy depth (with a per-frame offset: stereo's errors are
+    correlated over a region) the hand's depth is smoothed (its spread falls below the single
+    frames'), and a hand that comes 0.3 m nearer is followed in the same frame."""
+    cal = _cal()
+    o = BodyOptions()
+    z = 1.6
+
+    def run(options, zs):
+        rng = np.random.default_rng(21)  # the same frames for every run
+        bm = BodyModel(cal, options)
+        out = []
+        for zz in zs:
+            depth, fg, uv = _scene(cal, zz, rng, noise_m=0.02)
+            depth += rng.normal(0.0, 0.015)  # stereo's errors are correlated: a frame's offset
+            head = PartObservation((uv[0] - 60.0, uv[1] - 200.0), zz - 0.05, 1.0,
+                                   width_px=cal.fx * 0.15 / zz)
+            res = bm.process(head, PartObservation(uv, zz + 0.06, 1.0), None,
+                             images=BodyImages(depth, fg, K))
+            out.append(res["left_hand"][1][2] - (zz + o.hand_behind_m))
+        return np.array(out)
+
+    smooth = run(o, [z] * 30)
+    single = run(BodyOptions(hand_smooth=1.0), [z] * 30)
+    assert np.std(smooth[5:]) < 0.8 * np.std(single[5:])
+    jump = run(o, [z] * 10 + [z - 0.3] * 3)
+    assert abs(jump[10]) <= 0.05  # (a single frame: its offset and noise, not 0.15 m)

@@ -567,11 +567,14 @@ class Foreground:
         return bgr, self._z_mean.copy()
 
     # ------------------------------------------------------------------ main
-    def prepare(self, color_bgr: np.ndarray, depth_m: np.ndarray | None) -> "PreparedInput":
+    def prepare(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
+                halved: np.ndarray | None = None) -> "PreparedInput":
         """The part of :meth:`process` that depends on the frame alone (no model state):
         validation, the colour image and the depth map at the processing size. Thread-safe
         (it reads only the stage's sizes and options), so it can run ahead of the model in
-        another thread (:mod:`tracker.pipelined`); pass the result to :meth:`process`."""
+        another thread (:mod:`tracker.pipelined`); pass the result to :meth:`process`.
+        ``halved``: ``color_bgr`` already shrunk to half its size with ``INTER_AREA`` (the
+        first step of the downsampling, saved when a caller has it anyway)."""
         o = self.options
         t0 = time.perf_counter()
         H, W = self.height, self.width
@@ -582,14 +585,20 @@ class Foreground:
         use_depth = o.use_depth and depth_m is not None
         size = (self.pw, self.ph)
         small_full = (self.pw, self.ph) == (W, H)
-        x = self._downsample(color_bgr).astype(np.float32)
+        x = self._downsample(color_bgr, halved).astype(np.float32)
         z = None
         if use_depth:
             d = np.asarray(depth_m, dtype=np.float32)
             if d.shape != (H, W):
                 raise InputError(f"foreground: expected a {W}x{H} depth map, got shape {d.shape};"
                                  " the depth must be registered to the colour image")
-            z = d if small_full else cv2.resize(d, size, interpolation=cv2.INTER_NEAREST)
+            f = W // self.pw
+            if small_full:
+                z = d
+            elif f * self.pw == W and f * self.ph == H:
+                z = d[::f, ::f]  # what INTER_NEAREST picks at an integer factor, without a copy
+            else:
+                z = cv2.resize(d, size, interpolation=cv2.INTER_NEAREST)
             z = np.where(z > 0, z, np.nan).astype(np.float32)  # NaN, inf-safe below
             finite = np.isfinite(z)
             z[~finite] = np.nan
@@ -778,9 +787,13 @@ class Foreground:
                                 depth_small=d.depth_vote)
 
     # ------------------------------------------------------------------ internals
-    def _downsample(self, img: np.ndarray) -> np.ndarray:
-        """Area-average to the processing size, halving first (OpenCV's 2x path is fastest)."""
+    def _downsample(self, img: np.ndarray, halved: np.ndarray | None = None) -> np.ndarray:
+        """Area-average to the processing size, halving first (OpenCV's 2x path is fastest).
+        ``halved``: ``img`` already halved (used as the first step when it would be one)."""
         w, h = img.shape[1], img.shape[0]
+        if (halved is not None and halved.shape == (h // 2, w // 2) + img.shape[2:]
+                and w >= 2 * self.pw and h >= 2 * self.ph):
+            img, w, h = halved, w // 2, h // 2
         while w >= 2 * self.pw and h >= 2 * self.ph and (w // 2, h // 2) != (self.pw, self.ph):
             w, h = w // 2, h // 2
             img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)

@@ -153,6 +153,12 @@ def _work_mask(fg_full: np.ndarray, ww: int, wh: int) -> np.ndarray:
                       ).view(bool)
 
 
+def masked_bins(raw_bins: np.ndarray, fg_w: np.ndarray | None, void: int) -> np.ndarray:
+    """:func:`~tracker.histogram.bin_image`'s masking step: pixels outside ``fg_w`` get the
+    void bin (``raw_bins`` itself without a mask)."""
+    return raw_bins if fg_w is None else np.where(fg_w, raw_bins, np.uint8(void))
+
+
 def _thumbnail(small: np.ndarray) -> np.ndarray | None:
     """A frame's 40x30 grey thumbnail, zero-mean and unit-length (``None`` when flat), for the
     shot-cut test (:meth:`Tracker._shot_cut`)."""
@@ -182,12 +188,14 @@ class PreparedFrame:
     fg_input: object | None  # tracker.foreground.PreparedInput
     fg_error: str
     index: np.ndarray | None
+    raw_bins: np.ndarray | None  # every pixel's histogram bin, before the foreground mask
     timings_ms: dict
     # set by tracker.pipelined: the foreground's decision made ahead (with the model after the
     # previous frame's learning), its mask at the working size, the previous frame's learning
     # time and failure, and where to hand this frame's learning
     fg_decision: object | None = None
     fg_w: np.ndarray | None = None
+    bins: np.ndarray | None = None  # raw_bins masked with fg_w
     learn_ms: float = 0.0
     learn_error: str = ""
     learn_later: object | None = None
@@ -333,17 +341,22 @@ class Tracker:
         if not dark:
             if self.foreground is not None:
                 try:
-                    fg_input = self.foreground.prepare(col, depth_m)
+                    fg_input = self.foreground.prepare(
+                        col, depth_m, halved=small if small.shape[:2] == (self.H // 2,
+                                                                          self.W // 2) else None)
                 except Exception as exc:
                     fg_error = f"foreground failed: {exc}"
             t0 = time.perf_counter()
             index = colour_index(small, o.histogram.lut_bits)
+            raw_bins = bin_image(small, o.histogram, None, index)  # masked in process()
             tm["index"] = (time.perf_counter() - t0) * 1e3
+        else:
+            raw_bins = None
         return PreparedFrame(frame=frame, made_for=(self.options, self.depth_stage,
                                                     self.foreground),
                              depth_m=depth_m, message=msg, small=small, dark=dark, thumb=thumb,
                              depth_w=depth_w, fg_input=fg_input, fg_error=fg_error, index=index,
-                             timings_ms=tm)
+                             raw_bins=raw_bins, timings_ms=tm)
 
     def process(self, frame: Frame, prepared: "PreparedFrame | None" = None) -> TrackResult:
         """Track one frame. ``prepared``: :meth:`prepare`'s result for this frame, made ahead
@@ -378,7 +391,7 @@ class Tracker:
         tm["prepare"] = pt["prepare"] + (time.perf_counter() - t0) * 1e3
         # ---------------- foreground
         t0 = time.perf_counter()
-        fg_full = fg_w = None
+        fg_full = fg_w = bins = None
         fg_ready = False
         ahead_ms = p.fg_input.ms if p.fg_input is not None else 0.0
         if self.foreground is not None:
@@ -400,16 +413,17 @@ class Tracker:
                         self.foreground.learn(dec, hint)
                 except Exception as exc:
                     msg = f"foreground failed: {exc}"
-                    fg_full, fg_w, fg_ready = None, None, False
+                    fg_full, fg_w, bins, fg_ready = None, None, None, False
             if p.learn_error:
                 msg = p.learn_error
         tm["foreground"] = (time.perf_counter() - t0) * 1e3 + ahead_ms
         t0 = time.perf_counter()
         if fg_full is None or not fg_ready:
-            fg_w = None
+            fg_w = bins = None
         elif fg_w is None:
             fg_w = _work_mask(fg_full, self.ww, self.wh)
-        bins = bin_image(small, o.histogram, fg_w, index)
+        if bins is None:  # = bin_image(small, o.histogram, fg_w, index)
+            bins = masked_bins(p.raw_bins, fg_w, o.histogram.void)
         tm["bins"] = (time.perf_counter() - t0) * 1e3 + pt["index"]
         # ---------------- supervision
         t0 = time.perf_counter()

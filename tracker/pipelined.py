@@ -32,7 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import TYPE_CHECKING, Iterable, Iterator
 
-from .pipeline import _work_mask
+from .pipeline import _work_mask, masked_bins
 from .types import Frame, TrackResult
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -61,15 +61,16 @@ def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None
     if p is None:
         return None
     fg = tracker.foreground
-    decision = fg_w = None
+    decision = fg_w = bins = None
     if fg is not None and p.fg_input is not None and not fg.needs_hint(p.fg_input):
         try:
             decision = fg.decide(p.fg_input)
             if decision.ready:
                 fg_w = _work_mask(decision.mask, tracker.ww, tracker.wh)
+                bins = masked_bins(p.raw_bins, fg_w, tracker.options.histogram.void)
         except Exception:  # process() decides again and reports it
-            decision = None
-    return replace(p, fg_decision=decision, fg_w=fg_w, learn_ms=learn_ms,
+            decision = fg_w = bins = None
+    return replace(p, fg_decision=decision, fg_w=fg_w, bins=bins, learn_ms=learn_ms,
                    learn_error=learn_error)
 
 

@@ -277,6 +277,22 @@ def test_rgbd_depth_scales_and_marks_holes():
     assert np.isnan(bad.depth_m).all() and bad.message
 
 
+def test_rgbd_lookup_table_equals_the_direct_conversion():
+    """The stage converts through a 65536-entry table: every value, holes and the range limits
+    give exactly what depth_units_to_m gives."""
+    from tracker.depth import RGBDOptions, depth_units_to_m
+
+    cal = Calibration.from_fov("rgbd", 256, 256, depth_scale=0.00025)
+    depth = np.arange(65536, dtype=np.uint16).reshape(256, 256)
+    color = np.zeros((256, 256, 3), np.uint8)
+    for opts in (RGBDOptions(), RGBDOptions(min_depth_m=0.4, max_depth_m=4.5)):
+        got = RGBDDepth(cal, opts).process(Frame(0, 0.0, color, depth=depth)).depth_m
+        want = depth_units_to_m(depth, 0.00025, opts.min_depth_m, opts.max_depth_m)
+        np.testing.assert_array_equal(got, want)  # NaN where NaN, bit-equal elsewhere
+        assert np.isnan(got[0, 0]) and got.dtype == np.float32
+    assert np.isnan(got.ravel()[int(0.4 / 0.00025) - 1]) and np.isfinite(got.ravel()[2000])
+
+
 def test_make_depth_stage_picks_by_kind():
     assert isinstance(make_depth_stage(Calibration.from_fov("rgbd", 64, 48, depth_scale=0.001)),
                       RGBDDepth)

@@ -195,6 +195,26 @@ def add_speed(p) -> None:
     p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
     p.add_argument("--cache", metavar="DIR",
                    help="keep the rendering in DIR and reuse it in later runs")
+    p.add_argument("--runner", choices=("both", "sequential", "pipelined"), default="both",
+                   help="sequential: Tracker.process frame after frame on one thread; "
+                        "pipelined: tracker.pipelined (the next frame's depth, preparation and "
+                        "foreground in a worker thread; the same results); both (default): "
+                        "each in turn on the same frames")
+
+
+def _timed_run(cal, frames, config: str, pipelined: bool):
+    """(per-stage timings lists, wall s, CPU s) of one tracker over ``frames``."""
+    from ..pipeline import Tracker
+    from ..pipelined import track_pipelined
+
+    tr = Tracker(cal, options_for(config), seed=0)
+    per: dict[str, list[float]] = {}
+    t0, c0 = time.perf_counter(), time.process_time()
+    results = track_pipelined(tr, frames) if pipelined else (tr.process(f) for f in frames)
+    for r in results:
+        for k, v in r.timings_ms.items():
+            per.setdefault(k, []).append(v)
+    return per, time.perf_counter() - t0, time.process_time() - c0
 
 
 def run_speed(args) -> int:
@@ -208,25 +228,26 @@ def run_speed(args) -> int:
     if cal.size != (640, 480):
         print(f"note: the scene renders at {cal.width}x{cal.height}")
     rows = {}
+    piped = {}
+    runner = getattr(args, "runner", "both")
+    n = len(frames)
     for config in args.configs:
         from ..pipeline import Tracker
 
         tr = Tracker(cal, options_for(config), seed=0)
         for f in frames[:10]:  # warm-up (caches, lazy imports)
             tr.process(f)
-        tr = Tracker(cal, options_for(config), seed=0)
-        per: dict[str, list[float]] = {}
-        t0, c0 = time.perf_counter(), time.process_time()
-        for f in frames:
-            r = tr.process(f)
-            for k, v in r.timings_ms.items():
-                per.setdefault(k, []).append(v)
-        wall = time.perf_counter() - t0
-        cpu = time.process_time() - c0
+        if runner in ("both", "sequential"):
+            per, wall, cpu = _timed_run(cal, frames, config, pipelined=False)
+        if runner in ("both", "pipelined"):
+            pper, pwall, pcpu = _timed_run(cal, frames, config, pipelined=True)
+            piped[config] = (n / pwall, pwall / n * 1e3, pcpu / n * 1e3)
+            if runner == "pipelined":  # the stage table from the pipelined run (worker times)
+                per, wall, cpu = pper, pwall, pcpu
         rows[config] = ({k: float(np.median(v)) for k, v in per.items()},
-                        len(frames) / wall, wall / len(frames) * 1e3,
+                        n / wall, wall / n * 1e3,
                         {k: float(np.mean(v)) for k, v in per.items()},
-                        cpu / len(frames) * 1e3)
+                        cpu / n * 1e3)
     stages = list(dict.fromkeys(k for r in rows.values() for k in r[0]))
     print(f"\n{'stage (median ms)':20s}" + "".join(f"{c:>12s}" for c in rows))
     for s in stages:
@@ -238,7 +259,18 @@ def run_speed(args) -> int:
     print(f"{'mean ms/frame':20s}" + "".join(f"{rows[c][2]:12.2f}" for c in rows))
     # process CPU time (all threads): less sensitive than wall time to other jobs' load
     print(f"{'CPU ms/frame':20s}" + "".join(f"{rows[c][4]:12.2f}" for c in rows))
-    print(f"{'end-to-end fps':20s}" + "".join(f"{rows[c][1]:12.1f}" for c in rows))
+    seq_label = "pipelined" if runner == "pipelined" else "sequential"
+    print(f"{'end-to-end fps':20s}" + "".join(f"{rows[c][1]:12.1f}" for c in rows)
+          + f"   ({seq_label}: the table above)")
+    if piped and runner == "both":
+        # tracker.pipelined: frame n+1's depth, preparation and foreground in a worker thread
+        # while frame n is tracked (identical results); what `bodydesk track` runs
+        print(f"{'pipelined ms/frame':20s}" + "".join(f"{piped[c][1]:12.2f}" for c in rows))
+        print(f"{'pipelined CPU ms':20s}" + "".join(f"{piped[c][2]:12.2f}" for c in rows))
+        print(f"{'pipelined fps':20s}" + "".join(f"{piped[c][0]:12.1f}" for c in rows)
+              + "   (tracker.pipelined, two threads)")
+        print(f"{'pipelined/sequential':20s}"
+              + "".join(f"{piped[c][0] / rows[c][1]:12.2f}" for c in rows))
     print(f"load average at the end: {_load():.2f} (on {os.cpu_count()} cores; above ~1.5 "
           f"the wall times include other jobs)")
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "

@@ -39,6 +39,14 @@ def depth_units_to_m(depth: np.ndarray, depth_scale: float, min_depth_m: float =
     return z
 
 
+def depth_lut(depth_scale: float, min_depth_m: float = 0.0,
+              max_depth_m: float = float("inf")) -> np.ndarray:
+    """:func:`depth_units_to_m` of every uint16 value, as a 65536-entry float32 table (the same
+    float32 products; ``np.take(lut, depth)`` is faster than converting and masking)."""
+    return depth_units_to_m(np.arange(65536, dtype=np.uint16), depth_scale, min_depth_m,
+                            max_depth_m)
+
+
 class RGBDDepth:
     """Depth stage for RGB-D frames (depth already registered to colour)."""
 
@@ -47,6 +55,9 @@ class RGBDDepth:
             raise ConfigError("RGB-D depth needs a calibration with a positive depth_scale")
         self.calibration = calibration
         self.options = options or RGBDOptions()
+        self._lut = depth_lut(float(calibration.depth_scale), self.options.min_depth_m,
+                              self.options.max_depth_m)
+        self._lut.flags.writeable = False
 
     def process(self, frame: Frame) -> DepthResult:
         t0 = time.perf_counter()
@@ -58,6 +69,9 @@ class RGBDDepth:
             return DepthResult(depth_m=np.full((h, w), np.nan, np.float32),
                                message=f"depth image {frame.depth.shape} does not match the "
                                        f"colour image {w}x{h}")
-        z = depth_units_to_m(frame.depth, float(self.calibration.depth_scale),
-                             self.options.min_depth_m, self.options.max_depth_m)
+        if frame.depth.dtype == np.uint16:
+            z = np.take(self._lut, frame.depth)
+        else:  # another integer type (a hand-made frame): convert directly
+            z = depth_units_to_m(frame.depth, float(self.calibration.depth_scale),
+                                 self.options.min_depth_m, self.options.max_depth_m)
         return DepthResult(depth_m=z, timings_ms={"depth": (time.perf_counter() - t0) * 1e3})

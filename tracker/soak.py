@@ -42,6 +42,7 @@ class SoakOptions:
     warmup: int = 300  # frames before the slope fit starts
     sample_every: int = 50  # frames between RSS samples
     config: str = "default"  # "default" or "paper" (TrackerOptions)
+    pipelined: bool = False  # through tracker.pipelined (a worker thread) instead of process()
 
     def __post_init__(self) -> None:
         for name in ("frames", "clip", "sample_every", "width", "height"):
@@ -141,17 +142,23 @@ def soak(opts: SoakOptions = SoakOptions(), progress=None, process=None, frames=
         frames, calibration = render_clip(opts)
     if process is None:
         topts = TrackerOptions.paper() if opts.config == "paper" else TrackerOptions()
-        process = Tracker(calibration, topts, seed=opts.seed).process
+        tracker = Tracker(calibration, topts, seed=opts.seed)
+        if opts.pipelined:
+            from .pipelined import track_pipelined
+
+            stream = track_pipelined(tracker, looped(frames, opts.frames))
+        else:
+            stream = (tracker.process(f) for f in looped(frames, opts.frames))
+    else:
+        stream = (process(f) for f in looped(frames, opts.frames))
     samples: list[tuple[int, float]] = []
     statuses: dict[str, int] = {}
     peak = 0.0
     t0 = time.perf_counter()
-    for f in looped(frames, opts.frames):
-        res = process(f)
+    for i, res in enumerate(stream, start=1):
         st = getattr(getattr(res, "status", None), "value", None)
         if st is not None:
             statuses[st] = statuses.get(st, 0) + 1
-        i = f.index + 1
         if i % opts.sample_every == 0 or i == opts.frames:
             m = rss_mb()
             peak = max(peak, m)
@@ -178,6 +185,8 @@ def main(argv=None) -> int:
     p.add_argument("--warmup", type=int, default=SoakOptions.warmup)
     p.add_argument("--sample-every", type=int, default=SoakOptions.sample_every)
     p.add_argument("--config", choices=("default", "paper"), default="default")
+    p.add_argument("--pipelined", action="store_true",
+                   help="track through tracker.pipelined (the runner `bodydesk track` uses)")
     p.add_argument("--json", metavar="FILE", help="also write the report (with every sample)")
     args = p.parse_args(argv)
 
@@ -188,7 +197,8 @@ def main(argv=None) -> int:
             raise InputError(f"--size {args.size!r}: expected WxH, e.g. 640x480") from None
         opts = SoakOptions(frames=args.frames, clip=args.clip, scenario=args.scenario,
                            kind=args.kind, width=w, height=h, warmup=args.warmup,
-                           sample_every=args.sample_every, config=args.config)
+                           sample_every=args.sample_every, config=args.config,
+                           pipelined=args.pipelined)
 
         t0 = time.perf_counter()
 

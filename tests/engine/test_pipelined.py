@@ -125,3 +125,31 @@ def test_bad_colour_is_not_prepared():
     assert list(track_pipelined(tr, [])) == []
     r = list(track_pipelined(tr, [Frame(0, 0.0, np.zeros((10, 10, 3), np.uint8))]))
     assert len(r) == 1 and "skipped" in r[0].message
+
+
+def test_track_command_output_is_the_same_pipelined_and_sequential(shared_data, tmp_path):
+    """`bodydesk track` runs the pipelined tracker by default; --sequential gives the same file
+    (a real face video: colour only, so the foreground is decided in the calling thread with
+    the hint, and learned in the worker)."""
+    from app.cli import main
+
+    video = shared_data / "face_video_and_photos_face_recognition" / "short_hamilton_clip.mp4"
+    outs = []
+    for extra in ([], ["--sequential"]):
+        out = tmp_path / f"t{len(extra)}.jsonl"
+        assert main(["track", f"video:{video}", "--output", str(out), "--frames", "30",
+                     "--quiet", *extra]) == 0
+        outs.append(out.read_text())
+    assert outs[0] == outs[1] and len(outs[0].splitlines()) == 30
+    assert '"head":{' in outs[0]  # the person was tracked
+
+
+def test_pipelined_soak_keeps_memory_flat():
+    """The worker's prepared frames do not pile up: a short soak through the pipelined runner
+    (a leak of one 320x240 colour image a frame would be ~230 MB per 1000 frames)."""
+    from tracker.soak import SoakOptions, soak
+
+    rep = soak(SoakOptions(frames=600, clip=12, width=320, height=240, warmup=200,
+                           sample_every=50, pipelined=True))
+    assert sum(rep.statuses.values()) == 600
+    assert rep.slope_mb_per_1000 < 30.0

@@ -32,6 +32,9 @@ def add_arguments(p) -> None:
     add_frames(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the particle filters")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--sequential", action="store_true",
+                   help="track on one thread (default: the next frame's depth and foreground "
+                        "are computed in a worker thread meanwhile; the output is the same)")
 
 
 def _spec(spec: str, kind: str | None) -> str:
@@ -83,6 +86,7 @@ def run(args) -> int:
     err: BodydeskError | None = None
     t0 = time.perf_counter()
     last_print = 0.0
+    results = None
     try:
         tracker = Tracker(src.calibration, opts, seed=args.seed)
         gesture_hook = make_gesture_hook(src.calibration)
@@ -90,16 +94,28 @@ def run(args) -> int:
             fh = open(out_path, "wb", buffering=0)
         except OSError as exc:
             raise cannot_write(out_path, exc) from None
-        with fh:
-            while args.frames is None or n < args.frames:
+        def frames():  # read here, in this thread; a read error ends the input
+            nonlocal err
+            k = 0
+            while args.frames is None or k < args.frames:
                 try:
                     frame = src.read()
                 except BodydeskError as exc:
                     err = exc
-                    break
+                    return
                 if frame is None:
-                    break
-                res = tracker.process(frame)
+                    return
+                k += 1
+                yield frame
+
+        if args.sequential:
+            results = (tracker.process(f) for f in frames())
+        else:
+            from ..pipelined import track_pipelined
+
+            results = track_pipelined(tracker, frames())
+        with fh:
+            for res in results:
                 lines = [json.dumps(res.frame_json(), separators=(",", ":"))]
                 events = list((gesture_hook(res) if gesture_hook is not None else ()) or ())
                 lines += [json.dumps(ev.to_json(), separators=(",", ":")) for ev in events]
@@ -123,6 +139,8 @@ def run(args) -> int:
                     print(f"\r{bar}frame {n}{total}  {fps:6.1f} fps  {res.status.value:12s}",
                           end="", file=sys.stderr, flush=True)
     finally:
+        if results is not None:
+            results.close()  # the pipelined runner's worker thread ends here
         src.close()
     dt = time.perf_counter() - t0
     if not args.quiet:

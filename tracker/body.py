@@ -116,14 +116,14 @@ class BodyOptions:
     elbow_prior_weight: float = 0.15  # the prior's share of a candidate's score
     elbow_smooth_weight: float = 0.15  # nearness to the last elbow's share
     elbow_min_contrast: float = 0.08  # the image decides only if the best beats the worst by this
-    # --- one camera (no depth): the person's distance from body measurements
     # --- the hands' depth from the working depth image (stereo's is noisy and its hand
     # regions take in the forearm and the wall behind): the person's pixels in a box of
     # hand_box_m around the hand point, within hand_gate_m of the tracker's depth, outliers
     # beyond hand_mad_k robust deviations from their median dropped, then the nearer
     # hand_quantile (the hand is the nearest surface there); the tracker's depth when fewer
-    # than hand_min_pixels remain
-    hand_surface: bool = True
+    # than hand_min_pixels remain. Used for the calibration kinds in hand_surface (RGB-D's
+    # own hand depth measured as good: calm, fast, cross within +-0.7 cm either way)
+    hand_surface: tuple[str, ...] = ("stereo",)
     hand_box_m: float = 0.08  # about a palm's breadth (8.5 cm)
     hand_gate_m: float = 0.25
     hand_mad_k: float = 3.0
@@ -133,6 +133,7 @@ class BodyOptions:
     # measurement; a change beyond hand_jump_m (a new hand, a jump) is taken at once
     hand_smooth: float = 0.5
     hand_jump_m: float = 0.10
+    # --- one camera (no depth): the person's distance from body measurements
     mono_confidence: float = 0.4
     # the head's silhouette breadth: head breadth (maximum, above the ears) about 0.155 m for
     # adults (ANSUR: men ~15.7 cm, women ~15.0 cm) plus hair; the silhouette's widest rows
@@ -893,7 +894,7 @@ class BodyModel:
                 hc = part.confidence * o.mono_confidence
             else:
                 z_surf = part.depth
-                if images is not None and o.hand_surface:
+                if images is not None and self.cal.kind in o.hand_surface:
                     z_surf = self._hand_surface(images, part.uv, part.depth)
                     prev = self._hand_z[side]
                     if prev is not None and abs(z_surf - prev) <= o.hand_jump_m:

@@ -67,7 +67,7 @@ def test_stereo_hand_depth_from_the_hands_own_surface(z):
     for _ in range(20):
         depth, fg, uv = _scene(_cal(), z, rng)
         errs.append(_hand_z(depth, fg, uv, z + 0.06) - (z + o.hand_behind_m))
-        blind.append(_hand_z(depth, fg, uv, z + 0.06, BodyOptions(hand_surface=False))
+        blind.append(_hand_z(depth, fg, uv, z + 0.06, BodyOptions(hand_surface=()))
                      - (z + o.hand_behind_m))
     errs = np.abs(errs)
     assert np.median(errs) <= 0.015 and np.mean(errs <= 0.02) >= 0.9, errs
@@ -139,3 +139,26 @@ def test_hand_depth_smoothed_over_frames_and_jumps_taken_at_once():
     assert np.std(smooth[5:]) < 0.8 * np.std(single[5:])
     jump = run(o, [z] * 10 + [z - 0.3] * 3)
     assert abs(jump[10]) <= 0.05  # (a single frame: its offset and noise, not 0.15 m)
+
+
+def test_rgbd_keeps_the_trackers_hand_depth_by_default():
+    """``hand_surface`` lists the calibration kinds whose hands are measured again (stereo);
+    an RGB-D camera's hand depth is the tracker's."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(2)
+    z = 1.5
+    depth, fg, uv = _scene(_cal(), z, rng)
+    cal = replace(_cal(), kind="rgbd")
+    o = BodyOptions()
+    head = PartObservation((uv[0] - 60.0, uv[1] - 200.0), z - 0.05, 1.0,
+                           width_px=cal.fx * 0.15 / z)
+    for options, expect in ((o, z + 0.06 + o.hand_behind_m),
+                            (BodyOptions(hand_surface=("rgbd",)), None)):
+        out = BodyModel(cal, options).process(head, PartObservation(uv, z + 0.06, 1.0), None,
+                                              images=BodyImages(depth, fg, K))
+        got = out["left_hand"][1][2]
+        if expect is not None:
+            assert got == pytest.approx(expect)
+        else:
+            assert abs(got - (z + o.hand_behind_m)) <= 0.02

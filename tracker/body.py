@@ -703,9 +703,14 @@ class BodyModel:
     def _image_support(self, pts: np.ndarray, images: BodyImages,
                        trunk: tuple[float, float, float] | None) -> np.ndarray:
         """Mean :func:`arm_support` of each candidate's arm points (n, k, 3) -> (n,)."""
+        return self._image_supports([pts], images, trunk)[0]
+
+    def _image_supports(self, sets: list[np.ndarray], images: BodyImages,
+                        trunk: tuple[float, float, float] | None) -> list[np.ndarray]:
+        """:meth:`_image_support` of several candidate sets (both arms) in one pass."""
         o = self.options
-        n = pts.shape[0]
-        flat = pts.reshape(-1, 3)
+        flat = np.concatenate([p.reshape(-1, 3) for p in sets]) if len(sets) > 1 \
+            else sets[0].reshape(-1, 3)
         z, fg, inside = _lookup(self.cal, images, flat)
         on_trunk = None
         if trunk is not None:
@@ -715,7 +720,12 @@ class BodyModel:
             with np.errstate(invalid="ignore"):
                 on_trunk = (np.abs(ray_x - tx) <= thw) & (np.abs(z - tz) <= o.arm_depth_tol_m)
         sup = arm_support(flat, z, fg, inside, o.arm_radius_m, o.arm_depth_tol_m, on_trunk)
-        return sup.reshape(n, -1).mean(axis=1)
+        out, at = [], 0
+        for p in sets:
+            k = p.shape[0] * p.shape[1]
+            out.append(sup[at:at + k].reshape(p.shape[0], -1).mean(axis=1))
+            at += k
+        return out
 
     def _pick(self, side: str, cand: np.ndarray, image: np.ndarray, prior: np.ndarray,
               scale: float) -> int | None:
@@ -741,11 +751,19 @@ class BodyModel:
         depth) of the chest, whose own surface says nothing about the arms. A hand far out of
         the arm's reach (``out_of_reach`` x its length) is a wrong hand: the elbow is then
         sought on the upper arm's sphere around the shoulder by the image alone."""
+        plan = self._elbow_plan(sh, hand, upper, fore, pref, images)
+        if isinstance(plan, np.ndarray):
+            return plan
+        return self._elbow_finish(side, plan, self._image_support(plan[1], images, trunk))
+
+    def _elbow_plan(self, sh, hand, upper, fore, pref, images):
+        """The elbow when no image is to be consulted (an array), else the candidates to score:
+        ``(candidates (n, 3), their arm points (n, k, 3), prior (n,), scale, fallback)``."""
         o = self.options
         use_img = images is not None and images.usable and o.elbow_images
         reach = float(np.linalg.norm(hand - sh))
         if use_img and o.out_of_reach > 0 and reach > o.out_of_reach * (upper + fore):
-            return self._elbow_free(side, sh, upper, pref, images, trunk, hand)
+            return self._elbow_free_plan(sh, upper, pref, hand)
         c, r, e1, e2, straight = elbow_circle(sh, hand, upper, fore, pref)
         if straight is not None:
             return straight
@@ -759,14 +777,12 @@ class BodyModel:
         up_pts = sh[None, None] + t[None, :, None] * (cand[:, None] - sh[None, None])
         fo_pts = cand[:, None] + t[None, :, None] * (hand[None, None] - cand[:, None])
         pts = np.concatenate([up_pts, fo_pts, cand[:, None]], axis=1)  # (n, 2m+1, 3)
-        image = self._image_support(pts, images, trunk)
         prior = 0.5 * (1.0 + np.cos(ang))  # 1 at the prior's point, 0 opposite
-        i = self._pick(side, cand, image, prior, 2 * r)
-        return c + r * e1 if i is None else cand[i]
+        return cand, pts, prior, 2 * r, c + r * e1
 
-    def _elbow_free(self, side, sh, upper, pref, images, trunk, hand) -> np.ndarray:
-        """The elbow on the sphere of the upper arm's length around the shoulder, where the
-        image supports the upper arm (the hand is not trusted); straight towards the hand
+    def _elbow_free_plan(self, sh, upper, pref, hand):
+        """Candidates on the sphere of the upper arm's length around the shoulder, scored by
+        the image of the upper arm alone (the hand is not trusted); straight towards the hand
         when the image does not decide."""
         o = self.options
         n = o.elbow_sphere_candidates
@@ -781,14 +797,15 @@ class BodyModel:
         t = (np.arange(m) + 0.5) / m
         pts = np.concatenate([sh[None, None] + t[None, :, None] * (cand[:, None] - sh[None, None]),
                               cand[:, None]], axis=1)
-        image = self._image_support(pts, images, trunk)
         pn = pref / max(float(np.linalg.norm(pref)), 1e-9)
         prior = 0.5 * (1.0 + dirs @ pn)
-        i = self._pick(side, cand, image, prior, 2 * upper)
-        if i is None:
-            u = (hand - sh) / max(float(np.linalg.norm(hand - sh)), 1e-9)
-            return sh + upper * u
-        return cand[i]
+        u = (hand - sh) / max(float(np.linalg.norm(hand - sh)), 1e-9)
+        return cand, pts, prior, 2 * upper, sh + upper * u
+
+    def _elbow_finish(self, side: str, plan, image: np.ndarray) -> np.ndarray:
+        cand, _, prior, scale, fallback = plan
+        i = self._pick(side, cand, image, prior, scale)
+        return fallback if i is None else cand[i]
 
     # ------------------------------------------------------------------ per frame
     def process(self, head: PartObservation | None, left: PartObservation | None,
@@ -874,6 +891,7 @@ class BodyModel:
         base_c = 0.6 * head.confidence * conf_k
         out["torso"] = (None, torso, base_c)  # (the image points: one projection at the end)
         upper, fore = self.arm_lengths()
+        plans: dict[str, tuple] = {}
         for side, part in (("left", left), ("right", right)):
             sh = shoulders[side]
             out[f"{side}_shoulder"] = (None, sh, base_c)
@@ -912,11 +930,19 @@ class BodyModel:
                 self._k = None
             sign = 1.0 if side == "left" else -1.0
             pref = np.array([sign * o.elbow_prior[0], o.elbow_prior[1], o.elbow_prior[2]])
-            trunk = (None if z_chest is None else
-                     (float(torso[0]), o.chest_half_width_h * H, float(z_chest)))
-            el = self._elbow(side, sh, hand, upper, fore, pref, images, trunk)
+            plans[side] = (self._elbow_plan(sh, hand, upper, fore, pref, images),
+                           0.5 * min(hc, base_c / 0.6))
+        # the elbows: both arms' candidates scored against the image in one pass
+        trunk = (None if z_chest is None else
+                 (float(torso[0]), o.chest_half_width_h * H, float(z_chest)))
+        scored = [s for s, (p, _) in plans.items() if not isinstance(p, np.ndarray)]
+        images_of = dict(zip(scored, self._image_supports(
+            [plans[s][0][1] for s in scored], images, trunk))) if scored else {}
+        for side, (plan, conf) in plans.items():
+            el = plan if side not in images_of else self._elbow_finish(side, plan,
+                                                                        images_of[side])
             self._last_elbow[side] = el
-            out[f"{side}_elbow"] = (None, el, 0.5 * min(hc, base_c / 0.6))
+            out[f"{side}_elbow"] = (None, el, conf)
         names = [k for k, v in out.items() if v is not None and v[0] is None]
         uv = self.cal.project(np.stack([out[k][1] for k in names]))
         for k, p in zip(names, uv):

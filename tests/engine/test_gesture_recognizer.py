@@ -43,7 +43,10 @@ def test_each_stroke_fires_once_with_its_hand(name, dist, hand):
     assert [(e.name, e.hand) for e in events][0] == ("engage", hand)  # engaging is reported
     e = actions(events)[0]
     label = s.labels[-1]
-    assert label.start <= e.frame_index <= label.end + 5  # within 150 ms of the end
+    # within 150 ms of the end; a swipe_up waits for the way back (or up_pending_max_s): a hand
+    # raised into a wave may pause first
+    late = 15 if name == "swipe_up" else 5
+    assert label.start <= e.frame_index <= label.end + late
     assert e.params["distance"] >= (0.3 if name.startswith("swipe") else 0.2)
     assert 0.5 <= e.confidence <= 1.0 and e.params["speed"] > 0
 
@@ -197,17 +200,19 @@ def test_disabled_and_sensitivity():
 
 
 def test_tracking_glitch_and_missing_joints_fire_nothing():
-    s = Script().engage("right").hold(3.0)
+    s = Script().engage("right")
+    k = int(round(s.t * s.fps))  # engaged, the hand at the chest
+    s.hold(3.0)
     samples = s.samples(0.005, np.random.default_rng(3))
     rec = GestureRecognizer()
     events = []
     for i, smp in enumerate(samples):
         j = dict(smp.joints)
-        if 60 <= i < 64:  # the hand jumps 0.5 m for four frames (a wrong blob)
+        if k + 10 <= i < k + 14:  # the hand jumps 0.5 m for four frames (a wrong blob)
             j["right_hand"] = j["right_hand"] + np.array([0.5, 0.0, 0.0])
-        if 80 <= i < 83:
+        if k + 30 <= i < k + 33:
             j["right_hand"] = None
-        if 90 <= i < 92:
+        if k + 40 <= i < k + 42:
             j["torso"] = None
         events += rec.process_sample(BodySample(smp.frame_index, smp.t, True, j))
     assert names(events) == [] and rec.engaged
@@ -321,13 +326,14 @@ def test_reset_and_the_live_channel():
         rec = GestureRecognizer()
         s = Script().engage("right").stroke("swipe_left", "right", 0.36)
         samples = s.samples(0.005, np.random.default_rng(4))
-        for smp in samples[:45]:
+        k = int(round(s.labels[0].end)) + 5  # just after the engaging wave
+        for smp in samples[:k]:
             rec.process_sample(smp)
         st = ch.latest()
-        assert st.frame_index == 44 and st.engagement.engaged
+        assert st.frame_index == k - 1 and st.engagement.engaged
         ch.send("lock", True)
         ch.send("options", GestureOptions(swipe_distance=0.5))
-        for smp in samples[45:]:
+        for smp in samples[k:]:
             rec.process_sample(smp)
         assert ch.latest().engagement.locked and rec.options.swipe_distance == 0.5
         seq, evs = ch.events_since(0)

@@ -30,7 +30,7 @@ ENGAGE_EVENTS: tuple[str, ...] = ("engage",)
 #: Every event name a profile may bind.
 GESTURE_NAMES: tuple[str, ...] = HAND_GESTURES + TWO_HAND_GESTURES + POINTER_EVENTS + ENGAGE_EVENTS
 
-ENGAGE_MODES: tuple[str, ...] = ("pose", "raise_hand", "wave", "always")
+ENGAGE_MODES: tuple[str, ...] = ("focus_wave", "pose", "raise_hand", "wave", "always")
 HANDS: tuple[str, ...] = ("left", "right")
 
 
@@ -89,6 +89,8 @@ class GestureOptions:
     settle_window_s: float = 0.1  # a hand has settled when it moved less than ...
     settle_distance: float = 0.03  # ... this much during the settle window
     pending_max_s: float = 0.5  # a deferred stroke fires at the latest this long after crossing
+    up_pending_max_s: float = 0.8  # ... a swipe_up this long (a hand raised into a wave may
+    #                                not settle, with depth noise, before the wave shows)
     return_window_s: float = 0.8  # an opposite stroke starting this soon after settling is the way back
     two_hand_ratio: float = 0.5  # the other hand moving oppositely this much: a two-hand gesture
 
@@ -113,7 +115,15 @@ class GestureOptions:
     clap_max_s: float = 0.5
 
     # --- engagement
-    engage_mode: str = "pose"
+    engage_mode: str = "focus_wave"
+    # the focus wave (default engage, as PrimeSense NITE's focus gesture): one raised hand waved
+    # side to side while the other hangs; lengths in shoulder widths (see docs/gestures.md)
+    focus_amplitude: float = 0.25  # each swing between reversals, in shoulder widths
+    focus_reversals: int = 3  # this many reversals ...
+    focus_window_s: float = 2.0  # ... within this long
+    focus_height: float = 0.25  # the hand this many shoulder widths above the shoulder line
+    focus_flatness: float = 0.6  # its up/down and depth ranges below this share of the lateral
+    focus_other_low: float = 0.5  # the other hand this many shoulder widths below its shoulder
     engage_forward: float = 0.25  # hand in front of the torso by this much ...
     engage_hold_s: float = 0.5  # ... for this long
     engage_min_height: float = -0.05  # and no lower than this below the torso's centre
@@ -123,6 +133,7 @@ class GestureOptions:
     engage_max_height: float = 0.0  # and not above the shoulder line
     engage_other_max_height: float = -0.05  # while the other hand is this far below the torso
     disengage_drop_s: float = 1.0  # both hands below the torso's centre this long
+    disengage_lost_s: float = 3.0  # a hand the tracker lost counts as dropped after this long
     person_lost_s: float = 0.3
 
     # --- pointer
@@ -167,10 +178,12 @@ class GestureOptions:
         for name in ("stroke_max_s", "settle_window_s", "raise_hold_s", "wave_window_s",
                      "two_hand_max_s", "clap_max_s", "engage_hold_s", "swipe_distance",
                      "push_distance", "spread_distance", "max_hand_speed", "history_s",
-                     "max_reach", "swap_min_jump", "reacquire_jump"):
+                     "max_reach", "swap_min_jump", "reacquire_jump", "focus_amplitude",
+                     "focus_reversals", "focus_window_s", "focus_flatness"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"gesture options: {name} must be positive")
-        if self.history_s < max(self.stroke_max_s, self.wave_window_s, self.two_hand_max_s):
+        if self.history_s < max(self.stroke_max_s, self.wave_window_s, self.two_hand_max_s,
+                                self.focus_window_s):
             raise ConfigError("gesture options: history_s must cover the longest gesture window")
         if self.engage_mode not in ENGAGE_MODES:
             raise ConfigError(f"gesture options: engage_mode must be one of "

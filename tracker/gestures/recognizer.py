@@ -131,6 +131,61 @@ def labels_swapped(prev: tuple[np.ndarray, np.ndarray], cur: tuple[np.ndarray, n
     return same >= opts.swap_min_jump * width and cross < opts.swap_ratio * same
 
 
+def zigzag(x: np.ndarray, amplitude: float) -> tuple[int, int]:
+    """Reversals of a 1-D motion with swings of at least ``amplitude`` (hysteresis: a turn counts
+    once the motion came back that far from its extreme): (count, index of the first turn)."""
+    direction, ext, k_ext = 0, float(x[0]), 0
+    lo = hi = float(x[0])
+    k_lo = k_hi = 0
+    count, first = 0, -1
+    for i in range(1, len(x)):
+        v = float(x[i])
+        if direction == 0:
+            if v < lo:
+                lo, k_lo = v, i
+            if v > hi:
+                hi, k_hi = v, i
+            if v - lo >= amplitude:
+                direction, ext, k_ext = 1, v, i
+            elif hi - v >= amplitude:
+                direction, ext, k_ext = -1, v, i
+        elif direction * (v - ext) > 0:
+            ext, k_ext = v, i
+        elif abs(ext - v) >= amplitude:
+            count += 1
+            if first < 0:
+                first = k_ext
+            direction, ext, k_ext = -direction, v, i
+    return count, first
+
+
+def focus_wave(times: np.ndarray, pos_user: np.ndarray, shoulder_up: float, width: float,
+               opts: GestureOptions) -> int:
+    """The reversals of a focus wave ending at the last sample (0 when there is none).
+
+    A focus wave: the hand at least ``focus_height`` shoulder widths above the shoulder line,
+    swinging side to side by ``focus_amplitude`` widths, within ``focus_window_s``; from its
+    first turn on, the hand's up/down and depth ranges stay below ``focus_flatness`` of its
+    lateral range (a wave moves sideways, a reach goes somewhere). ``pos_user`` (N, 3) in the
+    user's axes, smoothed; ``shoulder_up`` the shoulder line's height on the user's up axis."""
+    if len(times) < 3:
+        return 0
+    first = int(np.searchsorted(times, times[-1] - opts.focus_window_s, side="left"))
+    low = np.flatnonzero(pos_user[first:, 1] - shoulder_up < opts.focus_height * width)
+    if len(low):
+        first += int(low[-1]) + 1
+    seg = pos_user[first:]
+    if len(seg) < 3:
+        return 0
+    count, turn = zigzag(seg[:, 0], opts.focus_amplitude * width)
+    if count < 1:
+        return 0
+    wave = seg[turn:]
+    lateral = float(np.ptp(wave[:, 0]))
+    across = max(float(np.ptp(wave[:, 1])), float(np.ptp(wave[:, 2])))
+    return count if across <= opts.focus_flatness * lateral else 0
+
+
 def _confidence(ratio: float) -> float:
     """1.0 well above threshold, 0.5 just at it."""
     return float(np.clip(0.5 + (ratio - 1.0), 0.5, 1.0))
@@ -161,6 +216,7 @@ class _Hand:
     last_t: float | None = None
     busy: bool = False
     pending: tuple[str, float, float, float, int] | None = None  # name, dist, dur, t, frame
+    pending_top: float = -np.inf  # the highest the hand was since a pending swipe_up crossed
     last_stroke: str | None = None
     last_settle_t: float = -np.inf
     last_reversal_t: float = -np.inf  # the last wave reversal (lowering after a wave)
@@ -239,7 +295,7 @@ class GestureRecognizer:
         self._engaged = self.options.engage_mode == "always"
         self._locked = False
         self._reason = ("always engaged (engage_mode = always)" if self._engaged
-                        else "not engaged yet: hold a hand in front of your chest")
+                        else f"not engaged yet: {self._engage_hint()}")
         self._progress = 0.0
         self._lost_since: float | None = None
         self._pointer_active = False
@@ -282,7 +338,7 @@ class GestureRecognizer:
         elif self.options.engage_mode == "always":
             self._set_engaged(True, "always engaged (engage_mode = always)")
         else:
-            self._reason = "unlocked: hold a hand in front of your chest to engage"
+            self._reason = f"unlocked: {self._engage_hint()} to engage"
 
     def toggle_lock(self) -> bool:
         self.set_locked(not self._locked)
@@ -379,7 +435,8 @@ class GestureRecognizer:
         if torso is not None:  # an unsure torso leaves the engagement as it is
             self._update_engagement(s, torso, candidates)
         if self._engage_hand is not None:
-            candidates.append((self._event(s, "engage", self._engage_hand, 1.5), True))
+            # the motion that engaged (a focus wave is also a wave) is not also an action
+            candidates = [(self._event(s, "engage", self._engage_hand, 1.5), True)]
         candidates += [(e, False) for e in self._update_pointer(s)]
 
         out = []
@@ -501,21 +558,29 @@ class GestureRecognizer:
             elif height < o.hysteresis * o.raise_height:
                 h.raise_since, h.raise_fired = None, False
 
-        # strokes
-        if h.busy:
-            done = settled(times, pos, o.settle_window_s, o.settle_distance)
-            if h.pending is not None and (done or s.t - h.pending[3] >= o.pending_max_s):
-                name, dist, dur, _, _ = h.pending
+        # strokes; a deferred one (swipe_up, swipe_down) is decided first
+        done = h.busy and settled(times, pos, o.settle_window_s, o.settle_distance)
+        if h.pending is not None:
+            name, dist, dur, t_cross, _ = h.pending
+            if name == "swipe_up":
+                # decided only after up_pending_max_s (unless above the head: a raise): a hand
+                # raised into a wave or a raise may pause, and the wave shows only later
+                # ... or the hand comes back down by twice settle_distance (a swipe's way back)
+                above = self._above_head(p, head, o.hysteresis)
+                h.pending_top = max(h.pending_top, float(pu[-1][1]))
+                back = float(pu[-1][1]) <= h.pending_top - 2.0 * o.settle_distance
+                decide = above or back or s.t - t_cross >= o.up_pending_max_s
+                real = (not above and h.wave.direction == 0 and h.last_raised_t < t_cross)
+            else:  # swipe_down: settled low at the body's side: the hand dropped to rest
+                decide = done or s.t - t_cross >= o.pending_max_s
+                real = decide and not self._dropped_to_rest(p, s)
+            if decide:
                 h.pending = None
-                if name == "swipe_up":
-                    # settled above the head: a raise; moving sideways up there: a wave's start
-                    real = not self._above_head(p, head, o.hysteresis) and h.wave.direction == 0
-                else:  # swipe_down: settled low at the body's side: the hand dropped to rest
-                    real = not self._dropped_to_rest(p, s)
                 if real and not pointer_hand:
                     out.append(self._event(s, name, h.name, dist * o.gain(name) /
                                            o.swipe_distance, distance=dist, duration=dur,
                                            speed=dist / max(dur, 1e-3)))
+        if h.busy:
             if done:
                 h.busy = False
                 h.last_settle_t = s.t
@@ -547,6 +612,7 @@ class GestureRecognizer:
         if (name == "swipe_up" and head is not None) or (
                 name == "swipe_down" and s.get("torso") is not None):
             h.pending = (name, dist, dur, s.t, s.frame_index)
+            h.pending_top = float(pu[-1][1])
             return out
         out.append(self._event(s, name, h.name, dist / thr, distance=dist, duration=dur,
                                speed=dist / max(dur, 1e-3)))
@@ -824,6 +890,8 @@ class GestureRecognizer:
                     else:
                         h.forward_since = None
                 self._progress = min(best, 1.0)
+            elif o.engage_mode == "focus_wave":
+                self._progress = self._focus_engage(s)
             else:
                 for e, _ in candidates:
                     if e.name == o.engage_mode:
@@ -834,20 +902,61 @@ class GestureRecognizer:
                     h.low_since = None
             return
         self._progress = 1.0
-        low = []
+        low, unknown = [], False
         for h in self._hands.values():
             p = h.current if h.last_t == s.t else None
-            low.append(p is None or float(to_user(p - torso)[1]) < 0.0)
+            if p is None:  # a hand the tracker lost is not known to be down until long gone
+                unknown |= h.last_t is not None and s.t - h.last_t < o.disengage_lost_s
+                low.append(True)
+            else:
+                low.append(float(to_user(p - torso)[1]) < 0.0)
         if all(low):
             if self._hands["left"].low_since is None:
                 self._hands["left"].low_since = s.t
-            if s.t - self._hands["left"].low_since >= o.disengage_drop_s:
+            if not unknown and s.t - self._hands["left"].low_since >= o.disengage_drop_s:
                 self._set_engaged(False, "disengaged: both hands dropped below the chest")
                 for h in self._hands.values():
                     h.forward_since = None
                 self._progress = 0.0
         else:
             self._hands["left"].low_since = None
+
+    def _focus_engage(self, s: BodySample) -> float:
+        """Engage on a focus wave of one hand while the other hangs; returns the progress."""
+        o = self.options
+        shoulders = {h: s.get(f"{h}_shoulder") for h in HANDS}
+        known = [to_user(v)[1] for v in shoulders.values() if v is not None]
+        if not known:
+            return 0.0
+        line = float(np.mean(known))
+        width = shoulder_width(s, o)
+        best = 0.0
+        for h in self._hands.values():
+            if h.current is None or h.last_t != s.t:
+                continue
+            other = self._hands["right" if h.name == "left" else "left"]
+            # the other hand seen (recently) hanging: one hand waves on purpose (signing,
+            # gesturing while talking and two-hand reaches raise both)
+            op = (other.current if other.last_t is not None
+                  and s.t - other.last_t <= o.max_gap_s else None)
+            osh = shoulders[other.name]
+            oline = line if osh is None else float(to_user(osh)[1])
+            if op is None or float(to_user(op)[1]) - oline > -o.focus_other_low * width:
+                continue
+            times, pos = h.arrays()
+            n = focus_wave(times, to_user(pos), line, width, o)
+            best = max(best, n / o.focus_reversals)
+            if n >= o.focus_reversals:
+                h.wave.fired = True  # this wave engaged: it is not also a "wave" gesture
+                self._set_engaged(True, f"engaged: {h.name} hand waved", h.name)
+                break
+        return min(best, 1.0)
+
+    def _engage_hint(self) -> str:
+        return {"focus_wave": "raise a hand and wave it side to side",
+                "pose": "hold a hand in front of your chest",
+                "raise_hand": "raise a hand above your head",
+                "wave": "wave a raised hand"}.get(self.options.engage_mode, "")
 
     # ------------------------------------------------------------------ pointer
     def _update_pointer(self, s: BodySample) -> list[GestureEvent]:
@@ -891,9 +1000,12 @@ class GestureRecognizer:
         times, pos = hand.arrays()
         first = int(np.searchsorted(times, s.t - o.push_click_max_s, side="left"))
         if len(times) - first >= 2:
-            fwd = to_user(pos[-1] - pos[first:])[:, 2]
+            d = to_user(pos[-1] - pos[first:])
+            fwd = d[:, 2]
+            # mainly towards the screen: a hand lowered forwards (after the focus wave) is none
+            straight = np.max(np.abs(d[:, :2]), axis=1) < o.off_axis_ratio * fwd
             thr = o.push_click_distance / o.gain("push_click")
-            if self._click_armed and float(np.max(fwd)) >= thr:
+            if self._click_armed and bool(np.any((fwd >= thr) & straight)):
                 self._click_armed = False
                 x0, y0 = self._cursor_hist[0][1], self._cursor_hist[0][2]
                 out.append(self._event(s, "push_click", o.pointer_hand, float(np.max(fwd)) / thr,

@@ -99,7 +99,25 @@ class Script:
                                         int(round(t1 * self.fps))))
 
     # -------------------------------------------------------------- gesture vocabulary
-    def engage(self, hand: str = "right") -> "Script":
+    def engage(self, hand: str = "right", swings: int = 5, amplitude: float = 0.09,
+               swing_s: float = 0.23) -> "Script":
+        """The focus wave (the default engage): raise the hand beside the head, wave it side to
+        side (``swings`` swings of twice ``amplitude``), then lower it in front of the chest."""
+        side = 1.0 if hand == "left" else -1.0
+        up = self.body.shoulder(hand) + np.array([side * 0.15, -0.18, -0.12])
+        self.move(1.3, **{hand: up}).hold(0.2)
+        t0 = self.t
+        for i in range(swings):
+            self.move(swing_s, **{hand: up + np.array([amplitude * (1 if i % 2 == 0 else -1),
+                                                       0, 0])})
+        self.move(swing_s, **{hand: up})
+        self.label("engage", hand, t0, self.t)
+        self.hold(0.2)
+        self.move(1.5, **{hand: self.body.front(hand)})
+        return self.hold(0.5)
+
+    def engage_pose(self, hand: str = "right") -> "Script":
+        """The engage pose (``engage_mode = "pose"``): the hand held in front of the chest."""
         t0 = self.t
         self.move(0.7, **{hand: self.body.front(hand)})
         self.hold(0.9)

@@ -250,6 +250,10 @@ GESTURE_ORDER: tuple[tuple[str, str], ...] = (
 ENGAGED_REST = (0.08, 0.14, 0.32)
 #: frames of stillness in the engaged zone between two gestures (>= 1 s)
 REST_FRAMES = 36
+#: where the engaging hand waves (out, down, fwd from its shoulder: beside the head) and how
+#: many 0.23 s swings of 0.18 m it makes
+FOCUS_WAVE_AT = (0.15, -0.18, 0.12)
+FOCUS_SWINGS = 5
 
 
 def gesture_script(dims, rng, stage, present) -> tuple[Script, list[GestureLabel]]:
@@ -271,13 +275,22 @@ def gesture_script(dims, rng, stage, present) -> tuple[Script, list[GestureLabel
     def quick():
         return float(rng.uniform(11, 15))  # 0.37-0.5 s: within the vocabulary's time limits
 
-    # engage: the right hand held well in front of the torso for longer than half a second
-    sc.hand("right", t, 40, 0.08, 0.12, 0.42)
+    # engage: the focus wave (docs/gestures.md): the right hand raised beside the head and waved
+    # side to side while the left hangs, then lowered slowly into the engaged zone
+    sc.hand("right", t, 40, *FOCUS_WAVE_AT)
     sc.hand("left", t, 40, *HANG)
-    lab("engage", "right", t, t + 40 + 25)
-    t += 40 + 25
-    sc.hand("right", t, 20, *ENGAGED_REST, swivel=0.0)
-    t += 20 + REST_FRAMES
+    t += 40 + 6
+    t0 = t
+    for j in range(FOCUS_SWINGS):
+        sc.hand("right", t, 7, FOCUS_WAVE_AT[0] + (0.09 if j % 2 == 0 else -0.09),
+                *FOCUS_WAVE_AT[1:])
+        t += 7
+    sc.hand("right", t, 7, *FOCUS_WAVE_AT)
+    t += 7
+    lab("engage", "right", t0, t)
+    t += 6
+    sc.hand("right", t, 45, *ENGAGED_REST, swivel=0.0)
+    t += 45 + REST_FRAMES
     for name, hand in GESTURE_ORDER:
         d = quick()
         if name in ("swipe_left", "swipe_right"):

@@ -578,3 +578,91 @@ def test_bench_against_a_revision_renders_both_and_names_a_bad_one(capsys):
     assert r["diff_mean"] < 1.0  # the committed studio renders (nearly) the same images
     assert main(["--against", "no-such-revision", "--frames", "1"]) == 2
     assert "no-such-revision" in capsys.readouterr().err
+
+
+def test_batched_casters_and_shadow_rays_give_the_same_numbers(rng):
+    from tracker.synth.geometry import (Prim, CAPSULE, ELLIPSOID, cast_capsule, cast_capsules,
+                                        segments_hit_capsule, segments_hit_ellipsoid,
+                                        segments_hit_prims)
+
+    xn = (np.arange(90) - 45) / 500.0
+    yn = (np.arange(70) - 35) / 500.0
+    a = np.array([rng.uniform(-0.05, 0.05, 5), rng.uniform(-0.05, 0.05, 5), rng.uniform(1.0, 2.0, 5)]).T
+    b = a + rng.normal(size=(5, 3)) * 0.05
+    r = rng.uniform(0.006, 0.02, 5)
+    ts = cast_capsules(xn, yn, a, b, r)
+    assert ts is not None and ts.shape == (5, 70, 90)
+    for k in range(5):  # byte for byte what one call at a time gives
+        assert np.array_equal(ts[k], cast_capsule(xn, yn, a[k], b[k], r[k]))
+    assert np.isfinite(ts).any()
+    # shadow segments against a mixed list of primitives, all pairs at once
+    prims = [Prim(CAPSULE, "skin", "x", a=a[k], b=b[k], r=float(r[k])) for k in range(5)]
+    for _ in range(3):
+        R, _ = cv2.Rodrigues(rng.normal(size=3))
+        prims.append(Prim(ELLIPSOID, "shirt", "y", c=np.array([rng.uniform(-0.1, 0.1), 0.0, 1.5]),
+                          R=R, radii=rng.uniform(0.03, 0.15, 3)))
+    L = np.array([0.3, -1.0, 0.2])
+    D = (np.array([rng.uniform(-0.3, 0.3, 400), rng.uniform(-0.2, 0.2, 400), np.full(400, 2.0)]).T
+         - L).astype(np.float32)
+    ell = np.array([p.kind == ELLIPSOID for p in prims])
+    kk = np.repeat(np.arange(len(prims)), len(D))
+    jj = np.tile(np.arange(len(D)), len(prims))
+    got = segments_hit_prims(L, D[jj], kk, prims, ell)
+    want = np.concatenate([segments_hit_ellipsoid(L, D, p.c, p.R, p.radii) if p.kind == ELLIPSOID
+                           else segments_hit_capsule(L, D, p.a, p.b, p.r) for p in prims])
+    assert np.array_equal(got, want) and 0 < got.sum() < got.size
+
+
+def test_shared_still_parts_render_like_the_whole_list():
+    from tracker.synth.render import render_people, render_people_shared
+
+    src = SyntheticSource("calm", "stereo", frames=120, seed=1, present=True, width=320, height=240)
+    view = src.views[1]
+    looks = {0: src.look, 1: src.other_look}
+    a = src._prims(view, 1, src._skeletons(70.0))
+    b = src._prims(view, 1, src._skeletons(70.5))
+    still = [p for p in a if "hand" not in p.part and "forearm" not in p.part]
+    moving = [[p for p in x if "hand" in p.part or "forearm" in p.part] for x in (a, b)]
+    layers = render_people_shared(view.cam, still, moving, looks, view.light)
+    for ly, mv in zip(layers, moving):
+        ref = render_people(view.cam, still + mv, looks, view.light)
+        u0, v0, u1, v1 = ref.roi
+        lu, lv = u0 - ly.roi[0], v0 - ly.roi[1]
+        z = ly.z[lv:lv + v1 - v0, lu:lu + u1 - u0]
+        assert np.array_equal(z, ref.z)
+        assert np.array_equal(ly.color[lv:lv + v1 - v0, lu:lu + u1 - u0], ref.color)
+        assert np.array_equal(ly.pid[lv:lv + v1 - v0, lu:lu + u1 - u0], ref.pid)
+        outside = np.ones(ly.z.shape, bool)
+        outside[lv:lv + v1 - v0, lu:lu + u1 - u0] = False
+        assert np.isinf(ly.z[outside]).all()
+    assert not np.array_equal(layers[0].z, layers[1].z)  # the hands did move
+
+
+def test_still_parts_and_two_threads_keep_frames_deterministic_and_truth_exact():
+    from tracker.synth.source import StudioOptions
+
+    kw = dict(frames=None, seed=2, width=320, height=240)
+    base = SyntheticSource("fast", "stereo", **kw)
+    blurred = [i for i in range(60, base.n, 3)
+               if len(base._subsamples(i, base._skeletons(float(i))[0])) > 1][:6]
+    assert len(blurred) >= 3
+    one_thread = SyntheticSource("fast", "stereo", options=StudioOptions(parallel_views=False), **kw)
+    exact = SyntheticSource("fast", "stereo", options=StudioOptions(still_px=0.0), **kw)
+    shared = 0
+    for i in blurred + [blurred[0] - 1]:
+        f = base.render(i)
+        g = one_thread.render(i)
+        assert np.array_equal(f.color, g.color) and np.array_equal(f.right, g.right)
+        e = exact.render(i)
+        assert base.ground_truth(i) == exact.ground_truth(i)
+        for x, y in ((f.color, e.color), (f.right, e.right)):
+            d = np.abs(x.astype(int) - y.astype(int))
+            assert d.mean() < 0.05 and np.mean(d > 4) < 1e-3
+        times = base._subsamples(i, base._skeletons(float(i))[0])
+        if len(times) > 1:
+            prims = [base._prims(base.views[0], 0, base._skeletons(t)) for t in (times[0], times[-1])]
+            st = base._still(base.views[0], prims[0], prims[1], prims[0])
+            shared += int(st is not None and st.any() and not st.all())
+    assert shared >= 1  # the shared path was taken
+    again = SyntheticSource("fast", "stereo", **kw).render(blurred[1])
+    assert np.array_equal(again.right, base.render(blurred[1]).right)

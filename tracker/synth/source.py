@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,8 +59,8 @@ class StudioOptions:
     # once per frame, not once per sub-frame (blur that small is lost in the lens's blur)
     still_px: float = 0.25
     # render a stereo rig's two cameras at the same time (the right one on a second thread;
-    # numpy and OpenCV release the GIL): the same bytes, about 1.5x the frames a second on two
-    # free cores, the same CPU time
+    # numpy and OpenCV release the GIL while they work): the same bytes and CPU time, less wall
+    # time when a second core is free
     parallel_views: bool = True
     min_visible_px: int = 3  # a head or hand with fewer visible pixels counts as occluded
     head_row_offset: float = 0.23  # the camera aims the head this share of the height above centre
@@ -331,7 +331,6 @@ class SyntheticSource(Source):
         self._layer_cache: dict[int, tuple] = {}
         self._skel_cache: dict[float, tuple] = {}
         self._t0: float | None = None
-        self._pool: ThreadPoolExecutor | None = None
 
     # ------------------------------------------------------------------ set-up
     def _cameras(self, rng: np.random.Generator):
@@ -548,17 +547,32 @@ class SyntheticSource(Source):
             if k == 0 and self.kind == "rgbd":
                 depth_fields = (self.depth_sensor.noise.draw(rng), self.depth_sensor.uniform.draw(rng))
         jobs = [(k, view) for k, view in enumerate(self.views)]
-        pending = None
-        if len(jobs) > 1 and self.o.parallel_views:  # the right camera on a second thread
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="studio-view")
+        side: dict = {}
+        thread = None
+        if len(jobs) > 1 and self.o.parallel_views:
+            # the right camera on a second thread for this frame only (started and joined here:
+            # nothing outlives the call)
             k1, v1 = jobs.pop()
-            pending = self._pool.submit(self._view_image, v1, k1, times, sk_at, float(i), noises[k1],
-                                        gain, tint, ramp)
-        out = [self._view_image(v, k, times, sk_at, float(i), noises[k], gain, tint, ramp)
-               for k, v in jobs]
-        if pending is not None:
-            out.append(pending.result())
+
+            def work() -> None:
+                try:
+                    side["out"] = self._view_image(v1, k1, times, sk_at, float(i), noises[k1],
+                                                   gain, tint, ramp)
+                except BaseException as exc:  # re-raised in the caller's thread
+                    side["error"] = exc
+
+            thread = threading.Thread(target=work, name="studio-right-view", daemon=True)
+            thread.start()
+        try:
+            out = [self._view_image(v, k, times, sk_at, float(i), noises[k], gain, tint, ramp)
+                   for k, v in jobs]
+        finally:
+            if thread is not None:
+                thread.join()
+        if thread is not None:
+            if "error" in side:
+                raise side["error"]
+            out.append(side["out"])
         images = [img for _, img in out]
         layers = out[0][0]
         gt_layer = layers[times.index(float(i))] if float(i) in times else None
@@ -826,9 +840,6 @@ class SyntheticSource(Source):
     def close(self) -> None:
         self._gt_cache.clear()
         self._layer_cache.clear()
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
 
 
 def _ro(a) -> np.ndarray:

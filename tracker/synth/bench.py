@@ -2,8 +2,10 @@
 
 Prints frames per second (wall clock, and CPU time of this process) per scenario and camera
 kind, rendering frames in order as a source's ``read`` does. OpenCV runs on one thread
-(``--threads`` to change), so the CPU figure is what one free core would deliver; on a busy
-machine the wall-clock figure is lower.
+(``--threads`` to change). A stereo rig's right camera renders on a second thread
+(``--one-thread``: one after the other), so for stereo the CPU figure (both threads' time) is
+what one free core would deliver and the wall-clock figure, on an idle machine, what two do; on
+a busy machine the wall-clock figure is lower.
 
 ``--against REV`` also loads the studio as it was at git revision ``REV`` (beside this one, in
 the same process) and renders every frame with both, interleaved, so that a busy machine slows
@@ -26,14 +28,16 @@ import numpy as np
 
 from ..errors import InputError
 from .scenarios import SCENARIOS
-from .source import SyntheticSource
+from .source import StudioOptions, SyntheticSource
 
 
 def measure(scenario: str, kind: str, frames: int, seed: int, width: int, height: int,
-            start: int = 60) -> dict:
-    """Render ``frames`` frames from ``start`` (``start=0``: the scenario from its beginning)."""
+            start: int = 60, parallel_views: bool = True) -> dict:
+    """Render ``frames`` frames from ``start`` (``start=0``: the scenario from its beginning);
+    ``parallel_views=False``: a stereo rig's cameras one after the other on one thread."""
     t0 = time.perf_counter()
-    src = SyntheticSource(scenario, kind, frames=start + frames, seed=seed, width=width, height=height)
+    src = SyntheticSource(scenario, kind, frames=start + frames, seed=seed, width=width, height=height,
+                          options=StudioOptions(parallel_views=parallel_views))
     setup = time.perf_counter() - t0
     if start:
         src.seek(start)
@@ -117,6 +121,10 @@ def _main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--size", default="640x480")
     p.add_argument("--threads", type=int, default=1, help="OpenCV threads (default 1)")
+    p.add_argument("--one-thread", action="store_true",
+                   help="render a stereo rig's two cameras one after the other (by default the "
+                        "right one renders on a second thread: the same images, less wall time "
+                        "when a second core is free)")
     p.add_argument("--start", type=int, default=60,
                    help="first frame (default 60, when the person is in; 0: the whole scenario, "
                         "empty room and walking in included)")
@@ -140,7 +148,7 @@ def _main(argv=None) -> int:
     print(f"{'scenario':<10} {'kind':<7} {'setup s':>8} {'fps wall':>9} {'fps cpu':>8}")
     for s in args.scenarios:
         for k in args.kinds:
-            r = measure(s, k, args.frames, args.seed, w, h, args.start)
+            r = measure(s, k, args.frames, args.seed, w, h, args.start, not args.one_thread)
             print(f"{s:<10} {k:<7} {r['setup_s']:8.2f} {r['fps_wall']:9.1f} {r['fps_cpu']:8.1f}", flush=True)
     return 0
 

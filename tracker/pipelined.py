@@ -41,11 +41,17 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["track_pipelined"]
 
 
-def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None
-           ) -> "PreparedFrame | None":
+def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None,
+           stats: dict | None = None) -> "PreparedFrame | None":
     """The worker's job between two frames: the previous frame's foreground learning
     (``learn`` = (stage, decision, hint)), then ``frame``'s preparation and, when it has depth,
     its foreground decision on the model that learning left."""
+    if stats is not None:
+        c0 = time.thread_time()
+        try:
+            return _ahead(tracker, frame, learn)
+        finally:
+            stats["worker_cpu_s"] = stats.get("worker_cpu_s", 0.0) + time.thread_time() - c0
     learn_ms, learn_error = 0.0, ""
     if learn is not None:
         stage, decision, hint = learn
@@ -74,18 +80,24 @@ def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None
                    learn_error=learn_error)
 
 
-def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None]) -> Iterator[TrackResult]:
+def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None],
+                    stats: dict | None = None) -> Iterator[TrackResult]:
     """Track ``frames`` in order with ``tracker``, the frame-only work and the foreground one
     frame ahead in a worker thread; stops at the end of ``frames`` or at a ``None`` (a source's
     end). Between two results the worker is idle, so the caller may send the tracker commands
     (``update_options``, ``relearn_background``, ``reset``) there. The worker is shut down when
-    the generator is closed or exhausted."""
+    the generator is closed or exhausted.
+
+    ``stats``: a dict that receives the CPU seconds of each thread's own work
+    (``worker_cpu_s``, ``main_cpu_s``: ``time.thread_time``, without OpenCV's pool threads),
+    for judging the overlap on a machine that other jobs keep busy: the pipelined frame rate
+    of an idle machine is about ``1 / max(main, worker)`` a frame."""
     it = iter(frames)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bodydesk-ahead") as pool:
         frame = next(it, None)
         if frame is None:
             return
-        prepared = pool.submit(_ahead, tracker, frame, None).result()
+        prepared = pool.submit(_ahead, tracker, frame, None, stats).result()
         while frame is not None:
             nxt = next(it, None)
             if prepared is not None and not prepared.fits(tracker, frame):
@@ -96,13 +108,16 @@ def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None]) -> Itera
                 # frame n's hint is known: its learning and frame n+1's decision can start
                 # while frame n is tracked
                 _jobs.append(pool.submit(_ahead, tracker, _nxt,
-                                         (tracker.foreground, decision, hint)))
+                                         (tracker.foreground, decision, hint), stats))
 
             if prepared is not None:
                 prepared = replace(prepared, learn_later=learn_later)
+            c0 = time.thread_time()
             result = tracker.process(frame, prepared)
+            if stats is not None:
+                stats["main_cpu_s"] = stats.get("main_cpu_s", 0.0) + time.thread_time() - c0
             if not jobs:  # no foreground decision this frame: prepare the next one now
-                jobs.append(pool.submit(_ahead, tracker, nxt, None))
+                jobs.append(pool.submit(_ahead, tracker, nxt, None, stats))
             prepared = jobs[0].result()  # the learning is done before the caller sees result
             yield result
             frame = nxt

@@ -209,12 +209,14 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
 
     tr = Tracker(cal, options_for(config), seed=0)
     per: dict[str, list[float]] = {}
+    stats: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
-    results = track_pipelined(tr, frames) if pipelined else (tr.process(f) for f in frames)
+    results = (track_pipelined(tr, frames, stats) if pipelined
+               else (tr.process(f) for f in frames))
     for r in results:
         for k, v in r.timings_ms.items():
             per.setdefault(k, []).append(v)
-    return per, time.perf_counter() - t0, time.process_time() - c0
+    return per, time.perf_counter() - t0, time.process_time() - c0, stats
 
 
 def run_speed(args) -> int:
@@ -238,10 +240,12 @@ def run_speed(args) -> int:
         for f in frames[:10]:  # warm-up (caches, lazy imports)
             tr.process(f)
         if runner in ("both", "sequential"):
-            per, wall, cpu = _timed_run(cal, frames, config, pipelined=False)
+            per, wall, cpu, _ = _timed_run(cal, frames, config, pipelined=False)
         if runner in ("both", "pipelined"):
-            pper, pwall, pcpu = _timed_run(cal, frames, config, pipelined=True)
-            piped[config] = (n / pwall, pwall / n * 1e3, pcpu / n * 1e3)
+            pper, pwall, pcpu, st = _timed_run(cal, frames, config, pipelined=True)
+            piped[config] = (n / pwall, pwall / n * 1e3, pcpu / n * 1e3,
+                             st.get("main_cpu_s", 0.0) / n * 1e3,
+                             st.get("worker_cpu_s", 0.0) / n * 1e3)
             if runner == "pipelined":  # the stage table from the pipelined run (worker times)
                 per, wall, cpu = pper, pwall, pcpu
         rows[config] = ({k: float(np.median(v)) for k, v in per.items()},
@@ -271,6 +275,13 @@ def run_speed(args) -> int:
               + "   (tracker.pipelined, two threads)")
         print(f"{'pipelined/sequential':20s}"
               + "".join(f"{piped[c][0] / rows[c][1]:12.2f}" for c in rows))
+        # each thread's own CPU time: the pipelined rate an idle machine allows is about
+        # 1000 / max(main, worker) frames/s, whatever other jobs do to the wall time here
+        print(f"{'  main thread CPU':20s}" + "".join(f"{piped[c][3]:12.2f}" for c in rows))
+        print(f"{'  worker thread CPU':20s}" + "".join(f"{piped[c][4]:12.2f}" for c in rows))
+        print(f"{'  idle-machine bound':20s}"
+              + "".join(f"{1e3 / max(piped[c][3], piped[c][4], 1e-6):12.1f}" for c in rows)
+              + "   (fps = 1000 / max(main, worker) ms)")
     print(f"load average at the end: {_load():.2f} (on {os.cpu_count()} cores; above ~1.5 "
           f"the wall times include other jobs)")
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "

@@ -25,9 +25,14 @@ and foreground mask.
   person over time (a robust maximum of the shoulder-hand distances seen, impossible ones
   rejected, within a bounded factor of the proportions).
 - ``BodyOptions.paper()``: the paper's model (face-size proportions at the head's depth).
-- One camera: the head's depth comes from its apparent size (``face_width_m``: the physical
-  width of the tracker's face box), the hands are put ``hand_forward_m`` in front of it, and
-  every 3D point gets a lower confidence.
+- Stereo: the hands' depth is measured again on the working depth image (the person's
+  pixels around the hand point, outliers dropped, a nearer quantile, smoothed over frames):
+  the hand tracker's box takes in the forearm and the wall behind (``hand_surface``).
+- One camera: the head's distance from the breadth of its silhouette in the foreground (a
+  body measurement: ``head_silhouette_m``), with the face detections (``face_px``, taken as
+  ``face_width_m`` wide) as the fallback and the gate - never from the tracked box, which
+  drifts without depth; the hands on their rays within the arm's reach of the shoulders;
+  every 3D point gets a lower confidence (``mono_confidence``).
 """
 
 from __future__ import annotations

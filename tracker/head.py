@@ -102,6 +102,14 @@ class HeadBoxOptions:
     recheck_deadband: float = 0.3
     recheck_depth_m: float = 0.15  # ...and its depth within this of the head's (with depth)
     recheck_profile_every: int = 2  # the profile cascade on one re-check in this many
+    # ---- depth support (with depth): a head particle loses up to support_weight of its
+    # weight by the share of its box's depth samples that are not at the head's depth
+    # (within support_gate_m): a box half on the wall is not on the head even where the
+    # foreground mask holds the wall (stereo's smeared silhouettes)
+    support_weight: float = 0.6
+    support_gate_m: float = 0.15
+    support_grid: int = 7
+    support_core: float = 0.8  # central share of the box sampled
 
     def __post_init__(self) -> None:
         if min(self.profile_w, self.profile_h, self.head_width_m) <= 0:
@@ -113,6 +121,10 @@ class HeadBoxOptions:
                              "recheck_profile_every >= 1")
         if not 0 < self.recheck_gain <= 1:
             raise ValueError("HeadBoxOptions.recheck_gain lies in (0, 1]")
+        if not 0 <= self.support_weight <= 1 or self.support_gate_m <= 0 \
+                or self.support_grid < 2 or not 0 < self.support_core <= 1:
+            raise ValueError("HeadBoxOptions: support_weight in [0, 1], support_gate_m > 0, "
+                             "support_grid >= 2, support_core in (0, 1]")
         if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
             raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
 
@@ -170,3 +182,20 @@ def pick_recheck(candidates, centre, head_w: float, options: HeadBoxOptions,
         if d < best_d:
             best, best_d = i, d
     return best
+
+
+def depth_support(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, z: float,
+                  gate: float, grid: int, core: float) -> np.ndarray:
+    """Per box (``centres`` (N, 2), ``half`` (N, 2)), the share of its depth samples (a
+    ``grid`` x ``grid`` lattice over the central ``core`` of the box) within ``gate`` of ``z``
+    among those not nearer than that (an occluder in front, a hand before the face, is no
+    evidence either way); 1 where a box has no such sample."""
+    from .histogram import sample_indexes
+
+    idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
+    d = depth.reshape(-1)[idx]
+    with np.errstate(invalid="ignore"):
+        fin = inside & np.isfinite(d) & (d >= z - gate)
+        on = fin & (np.abs(d - z) <= gate)
+    n = fin.sum(axis=1)
+    return np.where(n > 0, on.sum(axis=1) / np.maximum(n, 1), 1.0)

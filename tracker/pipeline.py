@@ -36,8 +36,8 @@ from .errors import ConfigError
 from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regions
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
-from .head import (HeadBoxOptions, HeadTracker, head_box_from_face, head_options,
-                   pick_recheck, recheck_region)
+from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
+                   head_options, pick_recheck, recheck_region)
 from .histogram import HistogramOptions, bin_image, colour_index
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
@@ -517,7 +517,21 @@ class Tracker:
             above = (bins[yi, xi] != void) & inside
             return 1.0 - o.head_top_weight * above.mean(axis=1)
 
-        pen = on_top if (fg_w is not None and o.head_top_weight > 0) else None
+        hbo = o.head_box
+        zh = self.head.state.depth
+        support = None
+        if depth_w is not None and zh is not None and o.head.use_depth \
+                and hbo.support_weight > 0:
+            def support(c, half):
+                share = depth_support(depth_w, c, half, zh, hbo.support_gate_m,
+                                      hbo.support_grid, hbo.support_core)
+                return (1.0 - hbo.support_weight) + hbo.support_weight * share
+        top = on_top if (fg_w is not None and o.head_top_weight > 0) else None
+        if top is not None and support is not None:
+            def pen(c, half):
+                return top(c, half) * support(c, half)
+        else:
+            pen = top or support
         s = self.head.process(bins, depth_w, pen)
         if s is None:
             return

@@ -14,6 +14,7 @@ Coordinates are pixels of the *working* image (the pipeline tracks at a reduced 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,18 +71,19 @@ class TargetOptions:
 
 def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: int,
                core: float, quantile: float = 0.5, ref: float | None = None,
-               gate: float = 0.0) -> np.ndarray:
+               gate: float = 0.0, gate_far: float = math.inf) -> np.ndarray:
     """The ``quantile`` (0.5: the median) of the finite depth samples in the central part of
     each box (NaN if none). A lower quantile reads the target rather than what is seen past
     its edges when the box is a little off (a head box on hair and the wall behind). With
     ``ref`` and ``gate`` > 0 samples more than ``gate`` nearer than ``ref`` do not count (an
-    occluder in front of the target is not its surface)."""
+    occluder in front of the target is not its surface), nor those more than ``gate_far``
+    behind it."""
     idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
     z = depth.reshape(-1)[idx]
     z = np.where(inside, z, np.nan)
     if ref is not None and gate > 0:
         with np.errstate(invalid="ignore"):
-            z = np.where(z >= ref - gate, z, np.nan)
+            z = np.where((z >= ref - gate) & (z <= ref + gate_far), z, np.nan)
     z = np.sort(z, axis=1)  # NaNs sort last
     n = np.sum(np.isfinite(z), axis=1)
     out = np.full(z.shape[0], np.nan)
@@ -216,11 +218,12 @@ class TargetTracker:
         if depth is not None:
             z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
                            o.depth_quantile)[0]
-            if o.occluder_gate_m > 0 and s.depth is not None and np.isfinite(z) \
-                    and z < s.depth - o.occluder_gate_m:
-                # something in front of the target: its samples that are not
+            if o.occluder_gate_m > 0 and s.depth is not None:
+                # the median of the samples within the gate on either side of the tracked
+                # depth: an occluder creeping nearer (a hand raised to the face) or the wall
+                # behind moves it only while it covers half the box
                 zg = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
-                                o.depth_quantile, s.depth, o.occluder_gate_m)[0]
+                                0.5, s.depth, o.occluder_gate_m, o.occluder_gate_m)[0]
                 z = zg if np.isfinite(zg) else z
             # a jump beyond depth_jump_m is not the target moving (30 frames a second) but its
             # box seeing past it (edges, holes, depth offset from colour): ignored

@@ -34,6 +34,7 @@ class BodySample:
     t: float
     person: bool
     joints: Mapping[str, np.ndarray | None] = field(default_factory=dict)
+    tracking: bool = True  # the tracker's status was "tracking" (not initialising, recovering)
 
     def get(self, name: str) -> np.ndarray | None:
         return self.joints.get(name)
@@ -66,7 +67,9 @@ class BodySample:
             j = result.joints.get(name) if usable else None
             joints[name] = (None if j is None or j.xyz is None or j.confidence < min_confidence
                             else j.xyz)
-        return BodySample.from_arrays(result.frame_index, result.t, joints, person=person)
+        s = BodySample.from_arrays(result.frame_index, result.t, joints, person=person)
+        return BodySample(s.frame_index, s.t, s.person, s.joints,
+                          result.status == Status.TRACKING)
 
     @staticmethod
     def from_ground_truth(gt: GroundTruthFrame, t: float) -> "BodySample":

@@ -75,6 +75,7 @@ class GestureOptions:
     max_shoulder_width: float = 0.55  # ... are not used (the default is)
     swap_ratio: float = 0.5  # the hands' labels swapped: the crossed assignment this much cheaper
     swap_established_s: float = 0.2  # ... both hands seen without a gap this long before
+    swap_reinit_s: float = 0.5  # ... and the tracker not re-initialised in this long
     swap_min_jump: float = 0.5  # ... and the kept one jumping this many shoulder widths in total
     drop_forward: float = 0.5  # a swipe_down settling below the torso's centre and less than
     #                            this many shoulder widths in front of it: the hand dropped to rest

@@ -310,6 +310,7 @@ class GestureRecognizer:
         self._swapped = False  # the tracker's hand labels are the other way round
         self._prev_hands: dict[str, tuple[float, np.ndarray] | None] = {h: None for h in HANDS}
         self._seen_since: dict[str, float | None] = {h: None for h in HANDS}  # seen without a gap
+        self._reinit_t = -np.inf  # the last frame the tracker was not "tracking"
         self.swaps = 0  # label swaps undone (for the bench and tests)
         self.rejected = 0  # hand positions out of the person's reach
 
@@ -407,7 +408,8 @@ class GestureRecognizer:
             # centre is taken to be torso_below_head under the head, in line with the torso
             torso = torso.copy()
             torso[1] = head[1] - o.torso_below_head * UP[1]
-            s = BodySample(s.frame_index, s.t, s.person, {**s.joints, "torso": torso})
+            s = BodySample(s.frame_index, s.t, s.person, {**s.joints, "torso": torso},
+                           s.tracking)
         if not s.person:
             if self._lost_since is None:
                 self._lost_since = s.t
@@ -420,6 +422,8 @@ class GestureRecognizer:
                     self._set_engaged(False, "disengaged: the person left the view")
             return ()
         self._lost_since = None
+        if not s.tracking:
+            self._reinit_t = s.t
 
         width = shoulder_width(s, o)
         hands = self._identify_hands(s, torso, width)
@@ -473,7 +477,13 @@ class GestureRecognizer:
             if prev["left"] is not None and prev["right"] is not None:
                 # only names held for a while are trusted: a hand just found again in the
                 # wrong place is corrected by the tracker itself, not swapped back
-                if settled_pair and labels_swapped((prev["left"], prev["right"]), (L, R), width, o):
+                # (undoing our own swap needs no waiting: the tracker renaming its hands back
+                # ends the transient we corrected, e.g. after naming a pair found afresh)
+                # nor within swap_reinit_s of the tracker re-initialising: it renames its
+                # hands itself while it sorts them out
+                reinit = s.t - self._reinit_t < o.swap_reinit_s
+                if (self._swapped or (settled_pair and not reinit)) and labels_swapped(
+                        (prev["left"], prev["right"]), (L, R), width, o):
                     self._swapped = not self._swapped
                     self.swaps += 1
                     cur = {"left": R, "right": L}
@@ -483,6 +493,16 @@ class GestureRecognizer:
                     self._swapped = not self._swapped
                     self.swaps += 1
                     cur = {"left": R, "right": L}
+        L, R = cur["left"], cur["right"]
+        if L is not None and R is not None and torso is not None:
+            # both hands hanging below the torso's centre are on their own sides (arms cross in
+            # front of the chest, not at rest): names the other way round are wrong, whatever
+            # the tracker's or our history says (it re-anchors the names after a muddled start)
+            lu, ru = to_user(L - torso), to_user(R - torso)
+            if lu[1] < 0.0 and ru[1] < 0.0 and float(lu[0] - ru[0]) < -o.swap_min_jump * width:
+                self._swapped = not self._swapped
+                self.swaps += 1
+                cur = {"left": R, "right": L}
         for h in HANDS:
             if cur[h] is not None:
                 if prev[h] is None or self._seen_since[h] is None:
@@ -618,10 +638,11 @@ class GestureRecognizer:
                                speed=dist / max(dur, 1e-3)))
         return out
 
-    def _dropped_to_rest(self, p: np.ndarray, s: BodySample) -> bool:
+    def _dropped_to_rest(self, p: np.ndarray, s: BodySample,
+                         torso: np.ndarray | None = None) -> bool:
         """A hand below the torso's centre and less than ``drop_forward`` shoulder widths in
         front of it: hanging at the side (a swipe down ends in front of the body)."""
-        torso = s.get("torso")
+        torso = s.get("torso") if torso is None else torso
         if torso is None:
             return False
         rel = to_user(p - torso)
@@ -908,8 +929,8 @@ class GestureRecognizer:
             if p is None:  # a hand the tracker lost is not known to be down until long gone
                 unknown |= h.last_t is not None and s.t - h.last_t < o.disengage_lost_s
                 low.append(True)
-            else:
-                low.append(float(to_user(p - torso)[1]) < 0.0)
+            else:  # hanging: below the torso's centre and at the body (not in front of it)
+                low.append(self._dropped_to_rest(p, s, torso))
         if all(low):
             if self._hands["left"].low_since is None:
                 self._hands["left"].low_since = s.t

@@ -1052,7 +1052,7 @@ class Tracker:
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)
         res = self.body.process(head, parts["left_hand"], parts["right_hand"],
-                                face_px=2 * hs.ref_half[0] * inv / o.head_box_w)  # its Haar face
+                                face_px=2 * hs.ref_half[0] * inv / o.head_box.frontal_w)  # Haar's
         for name, r in res.items():
             if r is None:
                 continue

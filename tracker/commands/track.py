@@ -33,8 +33,9 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed of the particle filters")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--sequential", action="store_true",
-                   help="track on one thread (default: the next frame's depth and foreground "
-                        "are computed in a worker thread meanwhile; the output is the same)")
+                   help="track on one thread (default for a recording or video: the next "
+                        "frame's depth and foreground are computed in a worker thread meanwhile; "
+                        "the output is the same; live input always runs on one thread)")
 
 
 def _spec(spec: str, kind: str | None) -> str:
@@ -108,7 +109,9 @@ def run(args) -> int:
                 k += 1
                 yield frame
 
-        if args.sequential:
+        # the pipelined runner reads one frame ahead: from a camera (or --realtime) that would
+        # hold each result back by a frame period, so live input is tracked on one thread
+        if args.sequential or args.realtime or getattr(src.info, "live", False):
             results = (tracker.process(f) for f in frames())
         else:
             from ..pipelined import track_pipelined

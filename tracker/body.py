@@ -150,12 +150,13 @@ class BodyOptions:
     # head breadths (the head is widest above the ears, about half a breadth below the
     # vertex); around the head point (+- head_rows) when no top is found
     head_rows_from_top: tuple[float, float] = (0.4, 0.8)
+    head_rows_quantile: float = 0.5  # of the rows' breadths
     head_rows: float = 0.2
     mono_gate: float = 1.6  # a silhouette breadth this factor off the face box's is not the head
     # a silhouette distance this far (relative) from the current one is a hand or an arm at
     # the head, not the person moving (unless it persists for distance_history frames)
     mono_jump: float = 0.2
-    distance_history: int = 45  # frames of silhouette distances whose median is the head's
+    distance_history: int = 30  # frames of silhouette distances whose median is the head's
     distance_min_samples: int = 5
     detection_history: int = 9  # face detections whose distances' median is the fallback
     # hands: this far in front of their shoulder, on the ray through the tracked hand point,
@@ -196,7 +197,8 @@ class BodyOptions:
                              "elbow_bone_samples >= 1")
         if not 0 < self.arm_min_factor <= 1:
             raise ValueError("BodyOptions.arm_min_factor lies in (0, 1]")
-        for name in ("chest_quantile", "shoulder_quantile", "shoulder_edge_quantile"):
+        for name in ("chest_quantile", "shoulder_quantile", "shoulder_edge_quantile",
+                     "head_rows_quantile"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"BodyOptions.{name} lies in [0, 1]")
         if self.out_of_reach < 0 or not 0 <= self.min_shoulder_half <= 1:
@@ -370,6 +372,7 @@ class BodyModel:
         # measured from its silhouette since
         self._det_px: float | None = None
         self._det_z: deque[float] = deque(maxlen=self.options.detection_history)
+        self._det_pending: float | None = None  # a detection off the others' distance
         self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
         self._mono_rejected = 0
 
@@ -390,6 +393,7 @@ class BodyModel:
         self._k = None
         self._det_px = None
         self._det_z.clear()
+        self._det_pending = None
         self._mono_z.clear()
         self._mono_rejected = 0
 
@@ -468,8 +472,9 @@ class BodyModel:
         width of the latest Haar face - the acquisition's, or a re-detection's - a new value
         being a new detection; else the tracked box) are taken as ``face_width_m`` wide and
         the median of the last ``detection_history`` detections' distances is used; a
-        detection more than ``mono_jump`` off that median is another person or place and
-        starts everything again. The head's silhouette breadth in the foreground, where it is
+        detection more than ``mono_jump`` off that median is left out (a turned face), unless
+        the next one agrees with it: then it is another person or place and everything
+        starts again. The head's silhouette breadth in the foreground, where it is
         measured and within ``mono_gate`` of the detections' distance, is taken as
         ``head_silhouette_m`` - a body measurement, unlike the tracked box (which drifts
         without depth) or the detector's framing (which varies with the face, its turn and
@@ -481,13 +486,22 @@ class BodyModel:
             if face_px != self._det_px:
                 self._det_px = float(face_px)
                 z_new = fx * self.face_width_m() / float(face_px) + o.head_behind_m
-                if self._det_z:
-                    ref = float(np.median(self._det_z))
-                    if abs(z_new - ref) > o.mono_jump * ref:  # a new acquisition elsewhere
-                        self._det_z.clear()
-                        self._mono_z.clear()
-                self._det_z.append(z_new)
-            z_det = float(np.median(self._det_z))
+                ref = float(np.median(self._det_z)) if self._det_z else None
+                if ref is None or abs(z_new - ref) <= o.mono_jump * ref:
+                    self._det_z.append(z_new)
+                    self._det_pending = None
+                elif self._det_pending is not None \
+                        and abs(z_new - self._det_pending) <= o.mono_jump * self._det_pending:
+                    # two detections in a row agree on another distance: a new acquisition
+                    # (another person, another place), not one turned face
+                    self._det_z.clear()
+                    self._det_z.extend((self._det_pending, z_new))
+                    self._mono_z.clear()
+                    self._det_pending = None
+                else:
+                    self._det_pending = z_new
+            z_det = (float(np.median(self._det_z)) if self._det_z
+                     else fx * self.face_width_m() / float(face_px) + o.head_behind_m)
         else:
             z_det = fx * self.face_width_m() / max(head.width_px, 1.0) + o.head_behind_m
         if o.mono_silhouette and images is not None and images.foreground is not None \
@@ -548,7 +562,7 @@ class BodyModel:
         ok = width > 0
         if ok.sum() * 2 < (r1 - r0):
             return None
-        return float(np.median(width[ok])) / k
+        return _rank(width[ok].astype(float), o.head_rows_quantile) / k
 
     def _reach_depth(self, uv, shoulder: np.ndarray, reach: float, prefer: float) -> float:
         """A hand's depth without depth: ``prefer`` clamped to the stretch of the hand's ray

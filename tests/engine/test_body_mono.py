@@ -105,7 +105,7 @@ def test_mono_hand_at_the_head_does_not_pull_the_distance():
     assert z / o.mono_gate < cal.fx * o.head_silhouette_m / w < (1 - o.mono_jump) * z
 
 
-def test_mono_distance_follows_the_person_and_resets_on_a_new_face():
+def test_mono_distance_follows_the_person_and_resets_on_a_new_acquisition():
     cal = _cal()
     o = BodyOptions()
     bm = BodyModel(cal, o)
@@ -116,10 +116,13 @@ def test_mono_distance_follows_the_person_and_resets_on_a_new_face():
                          images=BodyImages(None, _mask(cal, z, o.head_silhouette_m), K),
                          face_px=det)
     assert abs(out["head"][1][2] - 2.1) <= 0.08 * 2.1
-    # a new acquisition (another face detection) starts the silhouette's history again
+    # one detection far off the others is a turned face: ignored
     det2 = cal.fx * 0.155 / (3.0 - 0.09)
     out = bm.process(_head(cal, 3.0), None, None, face_px=det2)
-    assert out["head"][1][2] == pytest.approx(3.0, abs=1e-6)
+    assert abs(out["head"][1][2] - 2.1) <= 0.08 * 2.1
+    # a second one agreeing with it is a new acquisition: both histories start again
+    out = bm.process(_head(cal, 3.0), None, None, face_px=det2 * 1.02)
+    assert out["head"][1][2] == pytest.approx(3.0, rel=0.02)
 
 
 def test_mono_hands_within_the_arms_reach():

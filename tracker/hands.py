@@ -98,6 +98,11 @@ class HandFinderOptions:
     template_cells: tuple[int, int] = (8, 12)
     template_rate: float = 0.1
     template_gap_m: float = 0.025
+    # the reference follows the head's depth while it changes by at most this a frame (a
+    # person walking: 1.5 m/s is 5 cm a frame at 30 frames/s); a larger jump is a hand
+    template_follow_m: float = 0.05
+    template_open: int = 3  # px: the nearer pixels' opening (a hand is no 1-2 px sliver)
+    template_quantile: float = 0.02  # of a cell's depths: its surface (the nearest, robustly)
     template_clear: float = 0.5
 
     def __post_init__(self) -> None:
@@ -119,9 +124,11 @@ class HandFinderOptions:
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
-                or self.template_gap_m <= 0 or self.template_clear < 0:
+                or self.template_gap_m <= 0 or self.template_clear < 0 \
+                or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0:
             raise ValueError("HandFinderOptions: template_cells >= 1, template_rate in (0, 1], "
-                             "template_gap_m > 0, template_clear >= 0")
+                             "template_gap_m > 0, template_clear >= 0, template_quantile "
+                             "in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -150,13 +157,14 @@ class HandFinder:
         self.zone_depth: np.ndarray | None = None  # (rows, cols) learned zone surface - head
         self.zone_known: np.ndarray | None = None  # (rows, cols) bool
         self.face_z: float | None = None  # the head's depth while the zone was seen clear
+        self._head_z: float | None = None  # the head's depth of the last frame
 
     def reset(self) -> None:
         """Forget the person's clothing and face colours and the face zone's surface."""
         self.clothes = self.face = None
         self._parts = [None, None]
         self.zone_depth = self.zone_known = None
-        self.face_z = None
+        self.face_z = self._head_z = None
 
     def _zone_front(self, zone: np.ndarray, depth: np.ndarray, head_depth: float,
                     box: tuple[float, float, float, float], clear: bool,
@@ -180,9 +188,16 @@ class HandFinder:
                 ok &= fg[ys, xs]
             n = np.bincount(cell[ok], minlength=rows * cols)
             if n.any():
-                mean = np.bincount(cell[ok], weights=z[ok] - head_depth,
-                                   minlength=rows * cols) / np.maximum(n, 1)
-                has = (n > 0).reshape(rows, cols)
+                # each cell's nearest surface (its template_quantile): a cell on the cheek's
+                # edge also holds the shoulder behind it, and a hand must be in front of both
+                c, zz = cell[ok], z[ok] - head_depth
+                order = np.lexsort((zz, c))
+                start = np.concatenate(([0], np.cumsum(n)[:-1]))
+                pick = start + np.floor(o.template_quantile * np.maximum(n - 1, 0)).astype(np.intp)
+                has1 = n > 0
+                mean = np.zeros(rows * cols)
+                mean[has1] = zz[order][pick[has1]]
+                has = has1.reshape(rows, cols)
                 mean = mean.reshape(rows, cols)
                 old = self.zone_known
                 a = o.template_rate
@@ -190,6 +205,12 @@ class HandFinder:
                                            np.where(has, mean, self.zone_depth))
                 self.zone_known = old | has
             self.face_z = head_depth
+        elif self.face_z is not None and self._head_z is not None \
+                and abs(head_depth - self._head_z) <= o.template_follow_m:
+            # the person moves (walks in, leans): the reference follows the head's depth; a
+            # jump is the head's box reading a hand in front of the face: not followed
+            self.face_z += head_depth - self._head_z
+        self._head_z = head_depth
         ref = self.face_z if self.face_z is not None else head_depth
         known = self.zone_known.reshape(-1)[cell]
         surface = np.where(known, ref + self.zone_depth.reshape(-1)[cell] - o.template_gap_m,
@@ -198,6 +219,11 @@ class HandFinder:
             front = z < surface
         out = np.zeros_like(zone)
         out[ys[front], xs[front]] = True
+        if o.template_open > 1:  # a hand is a blob: no slivers along the face's edges
+            import cv2
+
+            k = np.ones((o.template_open, o.template_open), np.uint8)
+            out = cv2.morphologyEx(out.view(np.uint8), cv2.MORPH_OPEN, k).view(bool)
         return out, ref
 
     def _coarse(self, index: np.ndarray, bits: int) -> np.ndarray:

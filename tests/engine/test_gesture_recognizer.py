@@ -509,19 +509,104 @@ def test_dropping_the_hand_to_rest_is_not_a_swipe_down():
     assert names(events) == [("swipe_down", "right")]
 
 
-def test_the_engage_pose_needs_the_other_hand_seen_down():
+@pytest.mark.parametrize("mode,engage", [("focus_wave", "engage"), ("pose", "engage_pose")])
+def test_the_engage_needs_the_other_hand_seen_down(mode, engage):
     """With the other hand lost by the tracker (or dropped as out of reach) it may be anywhere:
-    the one-hand-forward, other-hand-down pose is not recognised."""
-    s = Script().engage("right").stroke("swipe_left", "right", 0.36)
+    neither the focus wave nor the one-hand-forward, other-hand-down pose is recognised."""
+    s = getattr(Script(), engage)("right").stroke("swipe_left", "right", 0.36)
     samples = s.samples(0.005, np.random.default_rng(9))
+    opts = GestureOptions(engage_mode=mode)
 
     def no_left(j):
         j["left_hand"] = None
         return j
-    events, rec = _feed(_edit(samples, {x.frame_index for x in samples}, no_left))
+    events, rec = _feed(_edit(samples, {x.frame_index for x in samples}, no_left), opts)
     assert events == [] and not rec.engaged
-    events, _ = _feed(samples)
+    events, _ = _feed(samples, opts)
     assert [(e.name, e.hand) for e in events] == [("engage", "right"), ("swipe_left", "right")]
+
+
+# ----------------------------------------------------------------- the focus-wave engage
+def _stereo_like(samples, seed=8, depth=0.025):
+    rng = np.random.default_rng(seed)
+    return [BodySample.from_arrays(
+        x.frame_index, x.t, {k: (None if v is None else v + np.array([0, 0, rng.normal(0, depth)]))
+                             for k, v in x.joints.items()}, x.person) for x in samples]
+
+
+@pytest.mark.parametrize("hand", ["left", "right"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_deliberate_focus_wave_engages_with_stereo_like_depth_noise(hand, seed):
+    """The default engage: 6 mm noise everywhere plus 25 mm in depth; engaged once, on time,
+    and the wave that engaged is not also a wave (nor its raise a swipe_up)."""
+    s = Script().engage(hand).hold(1.0)
+    label = s.labels[0]
+    events, rec = _feed(_stereo_like(s.samples(0.006, np.random.default_rng(seed)), seed))
+    assert [(e.name, e.hand) for e in events] == [("engage", hand)] and rec.engaged
+    assert label.start <= events[0].frame_index <= label.end + 5
+    assert "waved" in rec.engagement.reason
+
+
+def test_a_coffee_cup_reach_held_in_front_does_not_engage():
+    """The studio's ordinary reach that engaged the old default: one hand held 0.43 m in front
+    of the chest for 3 s, the other hanging, then picked up and brought back. The engage pose
+    takes it for an engage; the focus wave does not, even with stereo-like depth noise."""
+    s = Script()
+    s.hold(0.5)
+    cup = s.body.torso + np.array([-0.1, -0.03, -0.43])
+    s.move(0.8, right=cup).hold(3.0).shift(0.5, right=[0, 0.05, 0.1]).hold(1.0)
+    s.move(0.8, right=s.body.rest("right")).hold(1.0)
+    samples = _stereo_like(s.samples(0.006, np.random.default_rng(4)))
+    events, rec = _feed(samples)
+    assert events == [] and not rec.engaged
+    events, rec = _feed(samples, GestureOptions(engage_mode="pose"))
+    assert [e.name for e in events][:1] == ["engage"]  # what the old default did
+
+
+@pytest.mark.parametrize("what", ["both_hands", "low", "up_and_down", "small", "slow"])
+def test_wave_like_ordinary_motion_does_not_engage(what):
+    """Signing with both hands raised, waving at chest height, scratching the head (up and
+    down), a small flutter and a slow sway of a raised hand: none is a focus wave."""
+    s = Script()
+    if what == "both_hands":
+        s.engage("right")
+        s.keys["left"] = [(t, p + np.array([-0.33, -0.78, 0.0]) if t > 0.8 else p)
+                          for t, p in s.keys["left"]]  # the left hand raised beside it
+    elif what == "low":
+        s.move(0.8, right=s.body.front("right") + np.array([0, 0.12, 0]))
+        for i in range(6):
+            s.shift(0.23, right=[0.18 * (1 if i % 2 == 0 else -1), 0, 0])
+    elif what == "up_and_down":
+        up = s.body.head + np.array([-0.15, -0.05, -0.1])
+        s.move(1.0, right=up)
+        for i in range(6):  # diagonally: as much up and down as sideways
+            sign = 1 if i % 2 == 0 else -1
+            s.move(0.23, right=up + np.array([0.07 * sign, 0.07 * sign, 0]))
+    elif what == "small":
+        s.engage("right", amplitude=0.03)
+    else:
+        s.engage("right", swing_s=1.0)
+    s.hold(1.0)
+    samples = s.samples(0.005, np.random.default_rng(6))
+    events, rec = _feed(samples)
+    assert events == [] and not rec.engaged
+    # the rule that keeps each out (none for a flutter or a sway: the swing is too small, or
+    # three reversals take longer than focus_window_s)
+    off = {"both_hands": {"focus_other_low": -5.0}, "up_and_down": {"focus_flatness": 100.0},
+           "low": {"focus_height": -1.0}}.get(what)
+    if off is not None:
+        _, rec = _feed(samples, GestureOptions(**off))
+        assert rec.engaged
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_scripted_ordinary_reaches_fire_nothing(seed):
+    """Twelve random reaches of either hand (bench --script's quiet scenario): no engage."""
+    from tracker.gestures.bench import _scripted
+
+    run_ = _scripted("calm", seed, 0.006)
+    events, rec = _feed(_stereo_like(run_.samples, seed))
+    assert events == [] and not rec.engaged
 
 
 def test_names_the_tracker_corrects_after_a_refind_are_not_swapped_back():

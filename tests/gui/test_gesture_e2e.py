@@ -2,7 +2,7 @@
 backend and a test profile, makes a real key press reach a focused Qt window.
 
 Path exercised: a track recording (the tracker's output contract, JSONL frame lines with metric
-3D joints: an engage pose and a 0.36 m swipe to the user's left, scripted by
+3D joints: an engaging focus wave and a 0.36 m swipe to the user's left, scripted by
 ``tracker.gestures.synthetic`` with 6 mm noise) -> ``bodydesk gestures run`` in a subprocess ->
 JSONL replay -> GestureRecognizer -> the profile's binding -> ActionDispatcher -> PynputBackend
 (XTest) -> the X server (pytest-xvfb's display) -> the Qt window's line edit. The camera pipeline
@@ -112,10 +112,10 @@ def test_a_recorded_swipe_types_a_key_into_a_qt_window(qtbot, tmp_path):
 
 # ------------------------------------------------------------ through the camera tracker
 #: the studio's gesture script (seed 7, the person in view from the first frame, RGB-D): frames
-#: 148-191 hold the right hand's first swipe to the user's left (labelled 172-186), after it
+#: 150-245 hold the right hand's first swipe to the user's left (labelled 226-240), after it
 #: has been brought into place; the clip starts mid-script, so the tracker finds the person in
 #: its first frames and the test engages with --engage always
-CLIP = {"scenario": "gestures", "seed": 7, "kind": "rgbd", "first": 148, "end": 192}
+CLIP = {"scenario": "gestures", "seed": 7, "kind": "rgbd", "first": 150, "end": 246}
 
 
 def render_clip(path: Path) -> Path:
@@ -152,7 +152,7 @@ def test_a_studio_recording_through_the_tracker_types_a_key_into_a_qt_window(qtb
     gestures = [(d["name"], d["hand"]) for d in lines if d["type"] == "gesture"]
     assert gestures == [("swipe_left", "right")], out
     fired = next(d for d in lines if d["type"] == "gesture")
-    assert 172 - CLIP["first"] <= fired["frame"] <= 186 - CLIP["first"] + 5  # during the swipe
+    assert 226 - CLIP["first"] <= fired["frame"] <= 240 - CLIP["first"] + 5  # during the swipe
     acts = [d for d in lines if d["type"] == "action" and d["gesture"] == "swipe_left"]
     assert acts and acts[0]["action"] == "key shift+b" and "error" not in acts[0], out
     assert "input backend pynput" in err and f"{CLIP['end'] - CLIP['first']} frames" in err

@@ -48,7 +48,7 @@ def test_engagement_is_shown_from_the_engine(panel, qtbot):
     for s in Script().engage("right").samples(0.004, np.random.default_rng(1)):
         rec.process_sample(s)
     qtbot.waitUntil(lambda: panel.banner.text() == "ENGAGED", timeout=3000)
-    assert "right hand held in front" in panel.reason.text()
+    assert "right hand waved" in panel.reason.text()
     assert panel.progress.value() == 100
     panel.lock_button.click()
     rec.process_sample(Script().engage("right").samples(0.0)[-1])

@@ -168,7 +168,7 @@ class GestureOptions:
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"gesture options: {f.name} must be a finite number, got {v!r}")
             if f.name not in ("engage_min_height", "two_hand_min_height", "engage_max_height",
-                              "engage_other_max_height") and v < 0:
+                              "engage_other_max_height", "focus_other_low", "focus_height") and v < 0:
                 raise ConfigError(f"gesture options: {f.name} must not be negative, got {v!r}")
         if not (self.min_shoulder_width <= self.default_shoulder_width
                 <= self.max_shoulder_width):

@@ -161,8 +161,10 @@ def clip_box(b: tuple[int, int, int, int], width: int, height: int) -> tuple[int
 
 
 # --------------------------------------------------------------------------- casters
-def _solve(a, b, c):
-    """Smallest positive root of ``a t^2 + 2 b t + c = 0`` (inf if none); float32 in, out."""
+def _solve(a, b, c, ahead: bool = False):
+    """Smallest positive root of ``a t^2 + 2 b t + c = 0`` (inf if none); float32 in, out.
+    ``ahead``: the surface lies wholly in front of the ray's origin, so a real root's nearer
+    value is the hit (no ray starts inside or meets it behind)."""
     h = b * b
     h -= a * c
     ok = h >= 0
@@ -171,10 +173,11 @@ def _solve(a, b, c):
     t = -b
     t -= h
     t /= a  # the nearer root
-    inside = ok & (t <= 1e-4)
-    if inside.any():  # the ray starts inside: the farther root
-        t[inside] = ((h - b) / a)[inside]
-    ok &= t > 1e-4
+    if not ahead:
+        inside = ok & (t <= 1e-4)
+        if inside.any():  # the ray starts inside: the farther root
+            t[inside] = ((h - b) / a)[inside]
+        ok &= t > 1e-4
     return np.where(ok, t, INF)
 
 
@@ -195,7 +198,9 @@ def cast_ellipsoid(xn: np.ndarray, yn: np.ndarray, c: np.ndarray, R: np.ndarray,
     a = a + (f32(A[1, 1]) * Y + f32(2 * A[1, 2])) * Y  # + column term (full size from here)
     a += (f32(2 * A[0, 1]) * X) * Y
     b = (f32(g[0]) * X + f32(g[2])) + f32(g[1]) * Y
-    return _solve(a, b, f32(op @ op - 1.0))
+    # from the camera (o = 0), an ellipsoid whose nearest possible depth is well ahead
+    ahead = o is None and float(c[2]) - float(np.max(radii)) > 0.01
+    return _solve(a, b, f32(op @ op - 1.0), ahead)
 
 
 def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray, r: float,
@@ -235,7 +240,10 @@ def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
         on_cyl = y > 0
         on_cyl &= y < f32(baba)  # the cylinder's entry lies between the ends ...
         on_cyl &= ~miss  # (where the ray misses the cylinder, y means nothing)
-        out = np.where(on_cyl & (t > f32(1e-4)), t, INF)
+        if o is None and min(float(pa[2]), float(pb[2])) - r > 0.01:
+            out = np.where(on_cyl, t, INF)  # wholly ahead of the camera: every entry is in front
+        else:
+            out = np.where(on_cyl & (t > f32(1e-4)), t, INF)
         miss |= on_cyl
         need = np.flatnonzero(~miss)  # rays that enter through a cap: usually a few
         if need.size:

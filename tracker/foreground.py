@@ -667,7 +667,8 @@ class Foreground:
         x, z = prepared.x, prepared.z
         use_depth = z is not None
         use_color = o.use_color or not use_depth
-        hint = self._hint(person_hint)
+        # with depth the hint matters to learn() only (a wrong-sized one is refused there)
+        hint = None if use_depth else self._hint(person_hint)
         times["resize"] = (time.perf_counter() - t0) * 1e3
         lo, hi = o.blank_levels
         if float(x.max()) <= lo or float(x.min()) >= hi:

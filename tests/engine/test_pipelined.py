@@ -153,3 +153,19 @@ def test_pipelined_soak_keeps_memory_flat():
                            sample_every=50, pipelined=True))
     assert sum(rep.statuses.values()) == 600
     assert rep.slope_mb_per_1000 < 30.0
+
+
+def test_bench_speed_reports_both_runners(capsys):
+    """`bodydesk bench speed` times the sequential and the pipelined tracker on the same frames
+    and prints each thread's CPU time (the idle-machine bound)."""
+    from app.cli import main
+
+    assert main(["bench", "speed", "--kind", "rgbd", "--frames", "14",
+                 "--configs", "default"]) == 0
+    out = capsys.readouterr().out
+    for label in ("end-to-end fps", "pipelined fps", "pipelined/sequential", "main thread CPU",
+                  "worker thread CPU", "idle-machine bound", "stage (median ms)"):
+        assert label in out
+    fps = [float(line.split()[-1]) for line in out.splitlines()
+           if line.startswith("pipelined/sequential")]
+    assert len(fps) == 1 and fps[0] > 0

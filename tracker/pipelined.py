@@ -1,28 +1,35 @@
-"""Tracking on both cores: frame n+1's frame-only work runs in a worker thread while frame n
-is tracked.
+"""Tracking on both cores: frame n+1's frame-only work and foreground run in a worker thread
+while frame n is tracked. ``bodydesk track`` uses it for recordings and videos.
 
-:meth:`Tracker.prepare <tracker.pipeline.Tracker.prepare>` is the part of a frame's work that
-needs the frame alone: depth (the RGB-D pass-through, or for stereo rectification, matching and
-registration), the working-size image and its shot-cut thumbnail, the depth at the working
-size, the foreground stage's inputs at its processing size
-(:meth:`Foreground.prepare <tracker.foreground.Foreground.prepare>`) and the colour index. It
-reads no tracker state, so it can run one frame ahead; OpenCV and numpy's array loops release
-the GIL, so the two threads really do run on two cores.
+Per frame n, the worker thread (one job, one frame ahead):
 
-Everything that depends on the tracker's state stays in the calling thread, in frame order:
-the shot-cut decision, the foreground model (its decision and its learning, which uses the
-*person hint*: the boxes of the targets tracked up to the previous frame), the particle
-filters, face and hand finding and the body model. The hint is therefore exactly the
-sequential one (not a frame late), and :func:`track_pipelined` yields the same
-:class:`~tracker.types.TrackResult` values as ``[tracker.process(f) for f in frames]``
-(``tests/engine/test_pipelined.py`` checks it field by field); only the ``timings_ms`` differ:
-``depth``, ``prepare``, ``bins`` and ``foreground`` still count the prepared part, measured in
-the worker, while ``total`` is the calling thread's own time.
+1. frame n's foreground **learning** (:meth:`Foreground.learn <tracker.foreground.Foreground.learn>`)
+   with frame n's person hint;
+2. :meth:`Tracker.prepare(n+1) <tracker.pipeline.Tracker.prepare>`: depth (the RGB-D table
+   look-up, or rectification, matching and registration for stereo), the working-size image
+   and its shot-cut thumbnail, the depth at the working size, the foreground's inputs at its
+   processing size and the histogram bins, none of which reads tracker state;
+3. frame n+1's foreground **decision** (:meth:`Foreground.decide`) on the model step 1 left,
+   its mask at the working size and the masked bins; only with depth: colour alone, the
+   decision needs the hint of frame n+1 and is made in the calling thread.
 
-Commands between frames (``tracker.update_options``, ``relearn_background``, ``reset``) are
-safe: a frame prepared with stages that have since been replaced is prepared again, in the
-calling thread, before the next frame is handed to the worker (the stereo matcher is never used
-by two threads at once).
+The calling thread, in frame order: the shot-cut decision, the person hint (the boxes of the
+targets tracked up to the previous frame, as in the sequential tracker: not a frame late),
+then the particle filters, face and hand finding and the body model. Frame n's job is
+submitted as soon as frame n's hint is known, at the top of frame n's tracking, and awaited
+before frame n's result is handed out, so between two results the worker is idle and the
+caller may send the tracker commands (``update_options``, ``relearn_background``, ``reset``).
+A frame prepared with stages since replaced is prepared again in the calling thread; a
+decision made on a model since relearned (a shot cut) is made again there.
+
+So :func:`track_pipelined` yields the same :class:`~tracker.types.TrackResult` values as
+``[tracker.process(f) for f in frames]`` (``tests/engine/test_pipelined.py`` compares every
+field, with bad frames, a shot cut and an options change mid-run). Differences: the
+``timings_ms`` (``depth``, ``prepare``, ``foreground`` and ``bins`` count the worker's time
+for the frame, ``total`` only the calling thread's), and an internal failure of a frame's
+foreground *learning*, which the sequential tracker reports on that frame and this runner on
+the next one. OpenCV and numpy's array loops release the GIL, so the threads run on two
+cores; ``bodydesk bench speed`` times both runners.
 """
 
 from __future__ import annotations

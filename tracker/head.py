@@ -29,7 +29,10 @@ def head_options(**overrides) -> TargetOptions:
         # the head box holds hair and, beside it, the wall: its depth is its nearer part
         depth_quantile=0.3,
         # a hand in front of the face is not the head: samples 12 cm nearer are left out
-        occluder_gate_m=0.12)
+        occluder_gate_m=0.12,
+        # a head whose box no longer sees the head's depth is lost, not re-locked onto the
+        # wall behind (the pipeline counts such frames as misses: HeadBoxOptions.min_support)
+        relock_frames=10 ** 6)
     return replace(base, **overrides)
 
 
@@ -110,6 +113,9 @@ class HeadBoxOptions:
     support_gate_m: float = 0.15
     support_grid: int = 7
     support_core: float = 0.8  # central share of the box sampled
+    #: a frame whose estimated box has less support than this is a miss (the head's depth
+    #: has left the box: the person walked out and the box sits on the wall)
+    min_support: float = 0.2
 
     def __post_init__(self) -> None:
         if min(self.profile_w, self.profile_h, self.head_width_m) <= 0:

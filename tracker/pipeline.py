@@ -102,7 +102,8 @@ class TrackerOptions:
     face_width_m: tuple[float, float] = (0.08, 0.30)  # plausible face box widths (with depth)
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
-    head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head  # a face must be this much nearer than beside the head
+    head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head
+    head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face  # a face must be this much nearer than beside the head
     skin_refresh: int = 0  # frames between re-learning the skin colours from the face (0: never)
     skin_refresh_min: float = 0.7  # ...while the head matches at least this well
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
@@ -532,9 +533,18 @@ class Tracker:
                 return top(c, half) * support(c, half)
         else:
             pen = top or support
+        misses = self.head.state.misses
         s = self.head.process(bins, depth_w, pen)
         if s is None:
             return
+        self._head_off = False
+        if support is not None and hbo.min_support > 0:
+            e = s.estimate
+            share = depth_support(depth_w, e[None, :2], (e[2:4] * s.ref_half)[None, :], zh,
+                                  hbo.support_gate_m, hbo.support_grid, hbo.support_core)[0]
+            if share < hbo.min_support:  # the box holds no head: a miss
+                s.misses = max(s.misses, misses + 1)
+                self._head_off = True
         self._last_head = self.head.box()
         if s.depth is not None:
             self._last_head_depth = s.depth
@@ -610,7 +620,7 @@ class Tracker:
             dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready)]
         self._fg_components = None
         if fg_ready and fg_w is not None:  # ...and is the top of an upright person
-            dets = [d for d in dets if self._on_top(d, fg_w)]
+            dets = [d for d in dets if self._on_top(d, fg_w, depth_w)]
         if not dets:
             self._pending = []
             return
@@ -658,18 +668,32 @@ class Tracker:
                 return
         self._start_head(col, small, bins, depth_w, d)
 
-    def _on_top(self, det: FaceDetection, fg_w: np.ndarray) -> bool:
+    def _on_top(self, det: FaceDetection, fg_w: np.ndarray, depth_w=None) -> bool:
         """True when the face is at the top of its foreground region: the person region it lies
         on reaches no more than ``head_top_margin`` face heights above it (hair). The paper's
         upright person has the head on top; a face-like pattern on an arm or the chest has
-        the rest of the person above it."""
+        the rest of the person above it. With depth the region is the foreground within
+        ``head_top_depth_m`` of the face's depth: wall that the mask holds (stereo's smeared
+        silhouettes join the person to blobs of wall above the head) is not the person."""
         s = self.scale
         x, y, w, h = (v * s for v in det.box)
-        if self._fg_components is None:
-            self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
-                                                                   connectivity=8)
-        n, lab, stats, _ = self._fg_components
         H, W = fg_w.shape
+        comps = None
+        if depth_w is not None and self.options.head_top_depth_m > 0:
+            core = depth_w[int(max(0, y + 0.2 * h)):int(min(H, y + 0.8 * h)),
+                           int(max(0, x + 0.2 * w)):int(min(W, x + 0.8 * w))]
+            core = core[np.isfinite(core)]
+            if core.size >= 3:
+                z = float(np.median(core))
+                with np.errstate(invalid="ignore"):
+                    near = fg_w & (np.abs(depth_w - z) <= self.options.head_top_depth_m)
+                comps = cv2.connectedComponentsWithStats(near.view(np.uint8), connectivity=8)
+        if comps is None:
+            if self._fg_components is None:
+                self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
+                                                                       connectivity=8)
+            comps = self._fg_components
+        n, lab, stats, _ = comps
         patch = lab[int(max(0, y)):int(min(H, y + h)), int(max(0, x)):int(min(W, x + w))]
         ids = patch[patch > 0]
         if ids.size == 0:
@@ -1015,7 +1039,8 @@ class Tracker:
         if not self.head.active:
             return joints, ()
         hs = self.head.state
-        if hs.misses > 0 and hs.fg_share < self.options.head.min_foreground:
+        if hs.misses > 0 and (hs.fg_share < self.options.head.min_foreground
+                              or getattr(self, "_head_off", False)):
             # the head's box has left the person (no foreground in it: they walked out); until
             # the miss count declares it lost, report nothing rather than a phantom head
             return joints, ()

@@ -51,6 +51,8 @@ class TargetOptions:
     #: depth (an occluder, e.g. a hand in front of the face, is not the target's surface; what
     #: lies behind, the wall, still counts against a box that drifts onto it); 0: every sample
     occluder_gate_m: float = 0.0
+    #: a depth jump that persists this many frames re-locks the tracked depth onto it
+    relock_frames: int = 5
 
     def __post_init__(self) -> None:
         if self.n_particles < 2:
@@ -232,7 +234,7 @@ class TargetTracker:
                 if s.depth is None or abs(z - s.depth) <= o.depth_jump_m:
                     s.depth = float(z) if s.depth is None else float(0.5 * s.depth + 0.5 * z)
                     s.jumps = 0
-                elif s.jumps >= 5:  # re-lock, keeping the box's current size
+                elif s.jumps >= o.relock_frames:  # re-lock, keeping the box's current size
                     if s.depth0:
                         s.depth0 = float(s.depth0 / s.depth * z)
                     s.depth = float(z)

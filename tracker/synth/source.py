@@ -71,7 +71,8 @@ class StudioOptions:
 
     def __post_init__(self) -> None:
         if not (0 < self.exposure_target < 1 and 0 <= self.shutter <= 1 and self.blur_step_px > 0
-                and self.max_subsamples >= 1 and self.min_visible_px >= 1 and self.depth_scale > 0):
+                and self.max_subsamples >= 1 and self.min_visible_px >= 1 and self.depth_scale > 0
+                and self.still_px >= 0):
             raise ValueError("StudioOptions: a value is out of range")
 
 
@@ -448,7 +449,8 @@ class SyntheticSource(Source):
         capsule's ends) and, for the body-textured materials, those points carried by the body's
         texture frame. ``None`` when the lists do not match (someone enters or leaves)."""
         if not (len(a) == len(b) == len(mid)) or any(
-                p.kind != q.kind or p.part != q.part or p.owner != q.owner for p, q in zip(a, b)):
+                not (p.kind == q.kind == m.kind and p.part == q.part == m.part
+                     and p.owner == q.owner == m.owner) for p, q, m in zip(a, b, mid)):
             return None
         cam = view.cam
         pa, pb, npts = [], [], []

@@ -689,7 +689,7 @@ class Tracker:
                     near = fg_w & (np.abs(depth_w - z) <= self.options.head_top_depth_m)
                 comps = cv2.connectedComponentsWithStats(near.view(np.uint8), connectivity=8)
         if comps is None:
-            if self._fg_components is None:
+            if getattr(self, "_fg_components", None) is None:
                 self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
                                                                        connectivity=8)
             comps = self._fg_components

@@ -141,3 +141,57 @@ def test_studio_signer_head_stays_on_the_head_with_hands_at_the_face():
     assert head.accuracy >= 0.98
     assert head.mean_px <= 3.5
     assert rep.worst_acquisition <= 30 and rep.phantom_heads == 0
+
+
+def test_depth_support_counts_the_heads_depth_and_ignores_occluders():
+    from tracker.head import depth_support
+
+    depth = np.full((60, 60), 3.0, np.float32)  # the wall
+    depth[10:50, 10:50] = 1.5  # the head
+    c = np.array([[30.0, 30.0], [50.0, 30.0], [30.0, 30.0]])
+    h = np.array([[10.0, 10.0], [10.0, 10.0], [10.0, 10.0]])
+    s = depth_support(depth, c, h, 1.5, 0.15, 7, 1.0)
+    assert s[0] == pytest.approx(1.0) and 0.3 < s[1] < 0.7
+    depth[20:40, 20:40] = 1.1  # a hand in front of the face: no evidence either way
+    assert depth_support(depth, c[:1], h[:1], 1.5, 0.15, 7, 1.0)[0] == pytest.approx(1.0)
+    assert depth_support(np.full((60, 60), np.nan), c, h, 1.5, 0.15, 7, 1.0).tolist() == [1, 1, 1]
+
+
+def _tracker(kind):
+    from tracker.calib import Calibration
+    from tracker.pipeline import Tracker, TrackerOptions
+
+    cal = Calibration.from_fov(kind, 640, 480, 60.0, depth_scale=0.001 if kind == "rgbd" else None)
+    return Tracker(cal, TrackerOptions(), seed=0)
+
+
+def test_a_face_is_the_top_of_the_foreground_at_its_own_depth():
+    """Stereo masks join the person to blobs of wall above the head: with depth only the
+    foreground near the face's depth counts; a face-like pattern on the chest (the head above
+    it at the same depth) is still refused."""
+    from tracker.face import FaceDetection
+
+    tr = _tracker("rgbd")  # working image 320x240
+    fg = np.zeros((240, 320), bool)
+    depth = np.full((240, 320), 3.0, np.float32)
+    fg[60:240, 130:190] = True  # head and body
+    depth[60:240, 130:190] = 1.5
+    fg[0:62, 100:220] = True  # wall held by the mask, joined to the head's top
+    face = FaceDetection(box=(280.0, 130.0, 40.0, 40.0))  # full-resolution px: (140, 65) work
+    chest = FaceDetection(box=(280.0, 260.0, 40.0, 40.0))
+    assert not tr._on_top(face, fg)  # the old rule: the region reaches far above
+    assert tr._on_top(face, fg, depth)
+    assert not tr._on_top(chest, fg, depth)
+
+
+@pytest.mark.slow
+def test_studio_person_who_leaves_leaves_no_phantom_head_on_stereo():
+    """Stereo ``leave``: the mask holds wall around the person; once they walk out, the head
+    box that sat on the wall (its depth re-locked onto it) was reported for 64 empty frames."""
+    from tracker.commands.bench import render, track_frames
+    from tracker.evaluation import evaluate
+
+    cal, frames, gt, labels, fps = render("leave", "stereo", 300)
+    rep = evaluate(gt, [r.frame_json() for r in track_frames(cal, frames, "default")], fps=fps)
+    assert rep.phantom_heads == 0
+    assert rep.joints["head"].accuracy >= 0.98 and rep.worst_acquisition <= 30

@@ -84,6 +84,9 @@ class HandFinderOptions:
     # the reported hand point is the palm's centre (palm_centre) of the skin region under the
     # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
     palm_point: bool = True
+    # the far end of an arm's skin is found along the region from the point nearest the
+    # shoulder (geodesic_from), not along its main axis
+    geodesic_tip: bool = True
     palm_grow: float = 1.5
     palm_top: float = 0.8
     # occlusion by depth in the face/neck zone: the zone's surface (depth relative to the
@@ -398,11 +401,44 @@ class HandFinder:
     def _tip(self, points: np.ndarray, centre: tuple[float, float], hand_half: float,
              shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
         return arm_tip(points, centre, self.options.tip_length * 2 * hand_half,
-                       self.options.tip_elongation, shoulders)
+                       self.options.tip_elongation, shoulders, self.options.geodesic_tip)
+
+
+def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
+    """Path length (8-connected steps) inside the pixel set ``points`` ((M, 2) integer x, y)
+    from ``points[root]`` to every point; ``None`` when the set is not connected (a
+    subsampled cluster). Grown by repeated 3x3 dilations of a small crop."""
+    import cv2
+
+    p = points.astype(np.intp)
+    x0, y0 = p.min(axis=0)
+    w, h = p.max(axis=0) - (x0, y0) + 1
+    region = np.zeros((h + 2, w + 2), np.uint8)
+    region[p[:, 1] - y0 + 1, p[:, 0] - x0 + 1] = 1
+    dist = np.full(region.shape, -1, np.int32)
+    front = np.zeros_like(region)
+    front[p[root, 1] - y0 + 1, p[root, 0] - x0 + 1] = 1
+    reached = front.copy()
+    k = np.ones((3, 3), np.uint8)
+    step = 0
+    dist[front > 0] = 0
+    while True:
+        step += 1
+        grown = cv2.dilate(reached, k) & region
+        new = grown & (1 - reached)
+        if not new.any():
+            break
+        dist[new > 0] = step
+        reached = grown
+    d = dist[p[:, 1] - y0 + 1, p[:, 0] - x0 + 1]
+    if (d < 0).mean() > 0.1:
+        return None
+    return np.where(d < 0, np.nan, d.astype(np.float64))
 
 
 def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elongation: float,
-            shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
+            shoulders: dict[str, tuple[float, float]],
+            geodesic: bool = False) -> tuple[float, float]:
     """The hand point of a skin region's (M, 2) ``points``: the region's centroid when it is
     no longer than ``elongation`` hand ``length``s along its main axis (a hand), else the
     centroid of the last hand length at the axis end farther from the nearer shoulder (a bare
@@ -419,6 +455,18 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     if hi - lo <= elongation * length:
         return float(c[0]), float(c[1])
     sh = min(shoulders.values(), key=lambda s: (s[0] - c[0]) ** 2 + (s[1] - c[1]) ** 2)
+    if geodesic:
+        # along the arm, not across: the region's point nearest the shoulder is where the
+        # arm comes from; the hand is the end farthest from it along the region (an arm bent
+        # with the hand at the face has its elbow farther from the shoulder than the hand)
+        root = int(np.argmin(np.hypot(points[:, 0] - sh[0], points[:, 1] - sh[1])))
+        g = geodesic_from(points, root)
+        if g is not None:
+            gmax = float(np.nanmax(g))
+            cap = g >= gmax - length
+            if gmax > elongation * length and cap.any():
+                p = points[cap].mean(axis=0)
+                return float(p[0]), float(p[1])
     ends = [points[int(np.argmin(t))], points[int(np.argmax(t))]]
     far = [math.hypot(e[0] - sh[0], e[1] - sh[1]) for e in ends]
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length

@@ -158,3 +158,25 @@ def test_the_reference_follows_a_person_walking_but_not_a_jump_onto_a_hand(rng):
     # a jump of the head's depth (its box reads a hand covering the face) is not followed
     _mask(f, img, fg2, d2, 1.1, near)
     assert f.face_z == pytest.approx(1.3)
+
+
+def test_the_hand_of_a_bent_bare_arm_is_its_far_end_along_the_arm():
+    # short sleeves, the hand brought up to the face with the elbow out to the side: the arm's
+    # skin runs from the shoulder (200, 95) out to the elbow (258, 128) and back up to the hand
+    # at (215, 66); the elbow is farther from the shoulder than the hand is
+    import cv2
+
+    from tracker.hands import arm_tip
+
+    m = np.zeros((240, 320), np.uint8)
+    cv2.line(m, (203, 100), (258, 128), 1, 9)
+    cv2.line(m, (258, 128), (215, 66), 1, 9)
+    ys, xs = np.nonzero(m)
+    pts = np.stack([xs, ys], 1).astype(float)
+    sh = {"left": (200.0, 95.0), "right": (120.0, 95.0)}
+    hand = np.array([220.0, 73.0])  # half a hand length back from the fingertips
+    tip = arm_tip(pts, tuple(pts.mean(0)), 20.0, 1.4, sh, geodesic=True)
+    assert np.hypot(*(np.asarray(tip) - hand)) < 14
+    # along the main axis the far end from the shoulder is the elbow: that was the hand point
+    axis = arm_tip(pts, tuple(pts.mean(0)), 20.0, 1.4, sh, geodesic=False)
+    assert np.hypot(*(np.asarray(axis) - hand)) > 40

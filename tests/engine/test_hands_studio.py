@@ -19,7 +19,9 @@ def test_calm_scene_hands_are_tracked_end_to_end():
     tr = Tracker(src.calibration, seed=0)
     rep = evaluate(gt, [tr.process(f) for f in frames], fps=30.0, image_size=(320, 240))
     assert rep.accuracy("head") >= 0.98
+    # the bar for both hands (measured 0.985 / 1.0 with the hand at the face kept by
+    # depth and the palm point; 0.82 / 0.95 before)
     assert rep.accuracy("right_hand") >= 0.95
-    assert rep.accuracy("left_hand") >= 0.75  # measured 0.82: below the bar (0.95)
-    for j in ("head", "left_hand", "right_hand"):
-        assert rep.mean_px(j) <= 12.0, j
+    assert rep.accuracy("left_hand") >= 0.95
+    for j in ("head", "left_hand", "right_hand"):  # measured 1.0 / 6.3 / 2.4 px (was <= 12)
+        assert rep.mean_px(j) <= 8.0, j

@@ -122,7 +122,7 @@ class GestureOptions:
     focus_amplitude: float = 0.25  # each swing between reversals, in shoulder widths
     focus_reversals: int = 3  # this many reversals ...
     focus_window_s: float = 2.0  # ... within this long
-    focus_height: float = 0.25  # the hand this many shoulder widths above the shoulder line
+    focus_height: float = 0.15  # the hand this many shoulder widths above the shoulder line
     focus_flatness: float = 0.6  # its up/down and depth ranges below this share of the lateral
     focus_other_low: float = 0.5  # the other hand this many shoulder widths below its shoulder
     engage_forward: float = 0.25  # hand in front of the torso by this much ...

@@ -507,8 +507,13 @@ def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
     region = lab == int(np.bincount(ids).argmax())
     # (OpenCV counts no pixel outside the image as an edge: a hand cut by the crop is not thin)
     dist = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, 5)
-    peak = dist >= top * float(dist.max())
-    ys, xs = np.nonzero(peak)
+    dmax = float(dist.max())
+    ym, xm = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    ys, xs = np.nonzero(dist >= top * dmax)
+    # only the plateau around the thickest point (within its own radius): two thick parts
+    # (a palm and a fist of skin-coloured clothing) do not average to a point between them
+    near = np.hypot(xs - xm, ys - ym) <= dmax
+    ys, xs = ys[near], xs[near]
     w = dist[ys, xs]
     return (float(x0 + np.sum(xs * w) / w.sum()), float(y0 + np.sum(ys * w) / w.sum()))
 

@@ -180,3 +180,43 @@ def test_the_hand_of_a_bent_bare_arm_is_its_far_end_along_the_arm():
     # along the main axis the far end from the shoulder is the elbow: that was the hand point
     axis = arm_tip(pts, tuple(pts.mean(0)), 20.0, 1.4, sh, geodesic=False)
     assert np.hypot(*(np.asarray(axis) - hand)) > 40
+
+
+def test_palm_centre_lies_deeper_in_real_hands_than_the_centroid(shared_data):
+    # real photos of raised open hands (mediapipe's gesture test data, class "four"): the skin
+    # model from the Haar face, the largest skin region off the face and neck; the palm point
+    # must lie on the hand, farther from its edge than the skin's centroid (which fingers and
+    # wrist pull off the palm)
+    import cv2
+
+    casc = cv2.CascadeClassifier(cv2.data.haarcascades + "haarcascade_frontalface_default.xml")
+    paths = sorted((shared_data / "hand_gesture_photos_mediapipe" / "four").glob("*.jpg"))
+    assert len(paths) >= 8
+    deeper = total = 0
+    for p in paths:
+        img = cv2.imread(str(p))
+        s = 320 / img.shape[1]
+        img = cv2.resize(img, (320, int(round(img.shape[0] * s))))
+        faces = casc.detectMultiScale(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), 1.1, 5,
+                                      minSize=(30, 30))
+        if len(faces) == 0:
+            continue
+        x, y, w, h = max(faces, key=lambda f: f[2])
+        m = SkinModel.from_face(img, (x, y, w, h)).mask(img)
+        m[max(0, y - h // 2):y + int(1.8 * h), max(0, x - w // 3):x + w + w // 3] = False
+        m = cv2.morphologyEx(m.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        n, lab, st, cen = cv2.connectedComponentsWithStats(m)
+        if n < 2:
+            continue
+        i = 1 + int(np.argmax(st[1:, cv2.CC_STAT_AREA]))
+        region = lab == i
+        c = (float(cen[i][0]), float(cen[i][1]))
+        p_ = palm_centre(region, c, 0.45 * w)
+        assert p_ is not None
+        dist = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, 5)
+        at = lambda q: dist[int(round(q[1])), int(round(q[0]))]  # noqa: E731
+        assert region[int(round(p_[1])), int(round(p_[0]))]  # on the hand's skin
+        total += 1
+        deeper += at(p_) > at(c) + 0.5  # at least half a pixel deeper
+    assert total >= 6
+    assert deeper >= 0.7 * total

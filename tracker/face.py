@@ -205,14 +205,17 @@ class FaceDetector:
 
     def process_regions(self, bgr: np.ndarray, regions: list[Region],
                         foreground: np.ndarray | None = None,
-                        use_profile: bool = False) -> list[FaceDetection]:
+                        use_profile: bool = False,
+                        scale_factor: float | None = None) -> list[FaceDetection]:
         """Faces in each region with a width in the region's plausible range (narrowed to the
         options' ``min_face_frac``/``max_face_frac`` of the image width), largest first, with
         overlapping detections merged. ``foreground``: a bool mask of any resolution (it is
-        sampled at the face box's place); a face must be ``min_foreground`` on it."""
+        sampled at the face box's place); a face must be ``min_foreground`` on it.
+        ``scale_factor``: the pyramid's step for this search (default the options')."""
         import cv2
 
         o = self.options
+        sf = o.scale_factor if scale_factor is None else float(scale_factor)
         H, W = bgr.shape[:2]
         base = min(1.0, o.detect_width / float(W))
         found: list[tuple[np.ndarray, bool]] = []
@@ -246,14 +249,14 @@ class FaceDetector:
             if mn > min(grey.shape):
                 continue
             here: list[tuple[np.ndarray, bool]] = []
-            r = self._frontal.detectMultiScale(grey, scaleFactor=o.scale_factor,
+            r = self._frontal.detectMultiScale(grey, scaleFactor=sf,
                                                minNeighbors=o.min_neighbors,
                                                minSize=(mn, mn), maxSize=(mx, mx))
             here += [(np.asarray(b, float), False) for b in (r if len(r) else [])]
             if not here and use_profile and self._profile is not None:
                 for flip in (False, True):
                     g = grey[:, ::-1].copy() if flip else grey
-                    r = self._profile.detectMultiScale(g, scaleFactor=o.scale_factor,
+                    r = self._profile.detectMultiScale(g, scaleFactor=sf,
                                                        minNeighbors=o.min_neighbors,
                                                        minSize=(mn, mn), maxSize=(mx, mx))
                     for b in (r if len(r) else []):

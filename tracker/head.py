@@ -95,7 +95,10 @@ class HeadBoxOptions:
     metric_range: float = 2.0
     # ---- re-check: a Haar search in a small region around the tracked face, every
     # recheck_every frames, re-centres and re-sizes the head box by recheck_gain
-    recheck_every: int = 5
+    recheck_every: int = 8
+    #: the re-check's pyramid step: its sizes span only recheck_sizes, a coarser step than
+    #: the acquisition's finds the face as well at about half the cost
+    recheck_scale_factor: float = 1.1
     recheck_gain: float = 0.5
     recheck_pad: float = 0.6  # the region: the face box grown by this many face widths a side
     recheck_sizes: tuple[float, float] = (0.7, 1.45)  # face widths searched, x the current one

@@ -790,7 +790,8 @@ class Tracker:
         reg = recheck_region(_box_to_full(fb, inv), hb, self.W, self.H)
         prof = (o.use_profile and self.face._profile is not None
                 and count % hb.recheck_profile_every == 0)
-        dets = self.face.process_regions(col, [reg], None, use_profile=prof)
+        dets = self.face.process_regions(col, [reg], None, use_profile=prof,
+                                         scale_factor=hb.recheck_scale_factor)
         if not dets:
             return
         cands = [self._head_box_for(d, depth_w) for d in dets]

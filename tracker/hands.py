@@ -407,7 +407,8 @@ class HandFinder:
 def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
     """Path length (8-connected steps) inside the pixel set ``points`` ((M, 2) integer x, y)
     from ``points[root]`` to every point; ``None`` when the set is not connected (a
-    subsampled cluster). Grown by repeated 3x3 dilations of a small crop."""
+    subsampled cluster). Grown by repeated dilations of a small crop with a 5x5 disc (2 px a
+    step: half the iterations of 3x3 steps; a hand's cap is ~20 px long)."""
     import cv2
 
     p = points.astype(np.intp)
@@ -419,7 +420,7 @@ def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
     front = np.zeros_like(region)
     front[p[root, 1] - y0 + 1, p[root, 0] - x0 + 1] = 1
     reached = front.copy()
-    k = np.ones((3, 3), np.uint8)
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     step = 0
     dist[front > 0] = 0
     while True:
@@ -428,7 +429,7 @@ def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
         new = grown & (1 - reached)
         if not new.any():
             break
-        dist[new > 0] = step
+        dist[new > 0] = 2 * step
         reached = grown
     d = dist[p[:, 1] - y0 + 1, p[:, 0] - x0 + 1]
     if (d < 0).mean() > 0.1:

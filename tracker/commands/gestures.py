@@ -36,7 +36,7 @@ def add_arguments(p) -> None:
     add_kind(r)
     add_realtime(r, "pace recordings and track files at their frame rate")
     add_frames(r)
-    r.add_argument("--engage", choices=("pose", "raise_hand", "wave", "always"),
+    r.add_argument("--engage", choices=("focus_wave", "pose", "raise_hand", "wave", "always"),
                    help="override the profile's engage mode")
     r.add_argument("--serve", action="store_true",
                    help="also stream the events on the local WebSocket (see bodydesk serve)")

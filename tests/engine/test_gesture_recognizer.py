@@ -625,3 +625,25 @@ def test_names_the_tracker_corrects_after_a_refind_are_not_swapped_back():
     assert names(events) == [("swipe_left", "right")] and not rec._swapped
     events, rec = _feed(edited, GestureOptions(swap_established_s=0.0))
     assert rec._swapped  # trusting the names of a hand just found again swaps them wrongly
+
+
+def test_a_hand_carried_by_the_body_is_no_swipe():
+    """Engaged, the person steps 0.4 m to the side in 0.5 s (everything moves with the torso):
+    no swipe; the same hand motion with the body still is one (the body-motion guard)."""
+    s = Script().engage("right").hold(0.5)
+    k = int(round(s.t * s.fps))
+    s.hold(0.5).hold(1.5)
+    samples = s.samples(0.004, np.random.default_rng(2))
+    n = 15  # frames of the step
+    out = []
+    for x in samples:
+        j = dict(x.joints)
+        f = min(max(x.frame_index - k, 0), n) / n
+        step = np.array([0.4 * (3 * f ** 2 - 2 * f ** 3), 0.0, 0.0])
+        if x.frame_index >= k:
+            j = {name: (None if v is None else v + step) for name, v in j.items()}
+        out.append(BodySample.from_arrays(x.frame_index, x.t, j, x.person))
+    events, _ = _feed(out)
+    assert names(events) == []
+    events, _ = _feed(out, GestureOptions(body_motion_ratio=10.0))  # without the guard
+    assert ("swipe_left", "right") in names(events)

@@ -93,6 +93,8 @@ class GestureOptions:
     up_pending_max_s: float = 0.8  # ... a swipe_up this long (a hand raised into a wave may
     #                                not settle, with depth noise, before the wave shows)
     return_window_s: float = 0.8  # an opposite stroke starting this soon after settling is the way back
+    body_motion_ratio: float = 0.5  # the torso moving along a stroke this much of it: the body
+    #                                 carried the hand (walking in, leaning), no stroke
     two_hand_ratio: float = 0.5  # the other hand moving oppositely this much: a two-hand gesture
 
     # --- raise_hand and wave

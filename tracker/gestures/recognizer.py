@@ -311,6 +311,7 @@ class GestureRecognizer:
         self._prev_hands: dict[str, tuple[float, np.ndarray] | None] = {h: None for h in HANDS}
         self._seen_since: dict[str, float | None] = {h: None for h in HANDS}  # seen without a gap
         self._reinit_t = -np.inf  # the last frame the tracker was not "tracking"
+        self._torso_hist: deque = deque()  # (t, torso centre) over the last stroke_max_s
         self.swaps = 0  # label swaps undone (for the bench and tests)
         self.rejected = 0  # hand positions out of the person's reach
 
@@ -426,6 +427,10 @@ class GestureRecognizer:
             self._reinit_t = s.t
 
         width = shoulder_width(s, o)
+        if torso is not None:
+            self._torso_hist.append((s.t, torso))
+            while self._torso_hist and self._torso_hist[0][0] < s.t - o.stroke_max_s:
+                self._torso_hist.popleft()
         hands = self._identify_hands(s, torso, width)
         for name in HANDS:
             self._update_hand(self._hands[name], hands[name], s.t, width)
@@ -623,6 +628,7 @@ class GestureRecognizer:
             or (name == "swipe_down" and times[k] - h.last_raised_t < o.return_window_s)
             or (name in _LATERAL and waving)
             or (name in _LATERAL and self._other_moves_opposite(other, times[k], pu[-1] - pu[k]))
+            or self._body_moved(name, times[k], dist)
         )
         if not suppressed:
             h.last_stroke = name
@@ -637,6 +643,19 @@ class GestureRecognizer:
         out.append(self._event(s, name, h.name, dist / thr, distance=dist, duration=dur,
                                speed=dist / max(dur, 1e-3)))
         return out
+
+    def _body_moved(self, name: str, t0: float, dist: float) -> bool:
+        """The body (the torso's centre) carried the hand: it moved along the stroke's axis by at
+        least ``body_motion_ratio`` of the stroke since it began (walking in, leaning)."""
+        if len(self._torso_hist) < 2:
+            return False
+        times = np.fromiter((x[0] for x in self._torso_hist), float, len(self._torso_hist))
+        k = int(np.searchsorted(times, t0, side="left"))
+        if k >= len(times) - 1:
+            return False
+        axis, sign = _STROKE_AXES[name]
+        moved = sign * float(to_user(self._torso_hist[-1][1] - self._torso_hist[k][1])[axis])
+        return moved >= self.options.body_motion_ratio * dist
 
     def _dropped_to_rest(self, p: np.ndarray, s: BodySample,
                          torso: np.ndarray | None = None) -> bool:

@@ -103,7 +103,8 @@ class TrackerOptions:
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
     head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head
-    head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face  # a face must be this much nearer than beside the head
+    head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face
+    head_top_min_area: float = 4.0  # ...which must then be a person's size (face areas)  # a face must be this much nearer than beside the head
     skin_refresh: int = 0  # frames between re-learning the skin colours from the face (0: never)
     skin_refresh_min: float = 0.7  # ...while the head matches at least this well
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
@@ -673,35 +674,49 @@ class Tracker:
         """True when the face is at the top of its foreground region: the person region it lies
         on reaches no more than ``head_top_margin`` face heights above it (hair). The paper's
         upright person has the head on top; a face-like pattern on an arm or the chest has
-        the rest of the person above it. With depth the region is the foreground within
-        ``head_top_depth_m`` of the face's depth: wall that the mask holds (stereo's smeared
-        silhouettes join the person to blobs of wall above the head) is not the person."""
+        the rest of the person above it. With depth, a face that fails this is still taken
+        when the foreground within ``head_top_depth_m`` of its depth passes it and is a
+        person's size there (at least ``head_top_min_area`` face areas, reaching two face
+        heights below it): wall that the mask holds (stereo's smeared silhouettes join the
+        person to blobs of wall above the head) is not the person, but a face-like patch on
+        an arm whose body has no usable depth (stereo's left band) is no person either."""
         s = self.scale
         x, y, w, h = (v * s for v in det.box)
         H, W = fg_w.shape
-        comps = None
-        if depth_w is not None and self.options.head_top_depth_m > 0:
-            core = depth_w[int(max(0, y + 0.2 * h)):int(min(H, y + 0.8 * h)),
-                           int(max(0, x + 0.2 * w)):int(min(W, x + 0.8 * w))]
-            core = core[np.isfinite(core)]
-            if core.size >= 3:
-                z = float(np.median(core))
-                with np.errstate(invalid="ignore"):
-                    near = fg_w & (np.abs(depth_w - z) <= self.options.head_top_depth_m)
-                comps = cv2.connectedComponentsWithStats(near.view(np.uint8), connectivity=8)
-        if comps is None:
-            if getattr(self, "_fg_components", None) is None:
-                self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
-                                                                       connectivity=8)
-            comps = self._fg_components
-        n, lab, stats, _ = comps
-        patch = lab[int(max(0, y)):int(min(H, y + h)), int(max(0, x)):int(min(W, x + w))]
-        ids = patch[patch > 0]
-        if ids.size == 0:
+        o = self.options
+
+        def top_ok(comps, person_size=False):
+            n, lab, stats, _ = comps
+            patch = lab[int(max(0, y)):int(min(H, y + h)), int(max(0, x)):int(min(W, x + w))]
+            ids = patch[patch > 0]
+            if ids.size == 0:
+                return not person_size
+            comp = int(np.bincount(ids).argmax())
+            top = stats[comp, cv2.CC_STAT_TOP]
+            ok = y - top <= o.head_top_margin * h
+            if person_size:
+                bottom = top + stats[comp, cv2.CC_STAT_HEIGHT]
+                ok = ok and stats[comp, cv2.CC_STAT_AREA] >= o.head_top_min_area * w * h \
+                    and bottom >= y + 3 * h
+            return ok
+
+        if getattr(self, "_fg_components", None) is None:
+            self._fg_components = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
+                                                                   connectivity=8)
+        if top_ok(self._fg_components):
             return True
-        comp = int(np.bincount(ids).argmax())
-        top = stats[comp, cv2.CC_STAT_TOP]
-        return y - top <= self.options.head_top_margin * h
+        if depth_w is None or o.head_top_depth_m <= 0:
+            return False
+        core = depth_w[int(max(0, y + 0.2 * h)):int(min(H, y + 0.8 * h)),
+                       int(max(0, x + 0.2 * w)):int(min(W, x + 0.8 * w))]
+        core = core[np.isfinite(core)]
+        if core.size < 3:
+            return False
+        z = float(np.median(core))
+        with np.errstate(invalid="ignore"):
+            near = fg_w & (np.abs(depth_w - z) <= o.head_top_depth_m)
+        return top_ok(cv2.connectedComponentsWithStats(near.view(np.uint8), connectivity=8),
+                      person_size=True)
 
     def _stands_out(self, det: FaceDetection, depth_w: np.ndarray, relief: bool = True) -> bool:
         """True unless depth shows the face flush with its surroundings (a picture, a poster):

@@ -182,6 +182,16 @@ def test_a_face_is_the_top_of_the_foreground_at_its_own_depth():
     assert not tr._on_top(face, fg)  # the old rule: the region reaches far above
     assert tr._on_top(face, fg, depth)
     assert not tr._on_top(chest, fg, depth)
+    # a face-like patch on an arm at the border, the body above it without usable depth
+    # (stereo's left band): the plain rule refuses it and its own depth holds no person
+    fg2 = np.zeros((240, 320), bool)
+    depth2 = np.full((240, 320), 6.3, np.float32)
+    fg2[40:240, 0:10] = True  # the body entering at the border, depth garbage
+    fg2[130:150, 0:20] = True  # the arm
+    depth2[130:150, 0:20] = 2.7
+    arm = FaceDetection(box=(4.0, 262.0, 36.0, 36.0))
+    tr._fg_components = None  # the components are cached per search (another mask now)
+    assert not tr._on_top(arm, fg2) and not tr._on_top(arm, fg2, depth2)
 
 
 @pytest.mark.slow

@@ -70,20 +70,14 @@ class HeadBoxOptions:
 
     A frontal Haar box frames eyebrows to mouth: the head (with hair) is wider and taller and
     its centre lies above the box's (``frontal_*``: the tracker's ``head_box_*``). A profile
-    box frames most of the head: its centre is the head's (``profile_*``). With depth the
+    box frames most of the head: its centre is the head's (``profile_*``; the frontal factors
+    are the tracker's ``head_box_w/h/up``, which also give the face box back). With depth the
     head's width in pixels follows from its distance, since adult head breadth varies little
     (about 15.5 cm, 5-95 % within 1.5 cm; with hair ``head_width_m``): the box's width is
     pulled towards ``head_width_m * fx / z`` (``metric_weight``: 0 the detection's size, 1
     the metric one), z the head's surface depth plus ``centre_behind_m``.
     """
 
-    #: a frontal box: head width and height in face box widths/heights, and the head's centre
-    #: above the box's centre in face box heights. Measured against the studio's true head
-    #: boxes (six scenarios: width 0.86-1.23, centre -0.09..0.15 face heights above) and the
-    #: real Kinect recording's person mask (0.96, 0.13): the spread is the detector's framing
-    frontal_w: float = 1.05
-    frontal_h: float = 1.3
-    frontal_up: float = 0.1
     profile_w: float = 0.9
     profile_h: float = 1.1
     profile_up: float = 0.0  # in profile box heights
@@ -139,15 +133,18 @@ class HeadBoxOptions:
 
 
 def head_box_from_face(box, profile: bool, options: HeadBoxOptions, z: float | None = None,
-                       fx: float | None = None) -> tuple[float, float, float, float]:
+                       fx: float | None = None,
+                       frontal: tuple[float, float, float] = (1.05, 1.3, 0.1)
+                       ) -> tuple[float, float, float, float]:
     """The head box ``(cx, cy, half_w, half_h)`` for a face detection ``box`` (x, y, w, h),
-    in the box's pixels (``frontal_*`` or ``profile_*`` factors). With the head's surface
+    in the box's pixels: ``frontal`` = (width and height in face box widths/heights, centre
+    above the box's in face heights) or the options' ``profile_*``. With the head's surface
     depth ``z`` (m) and the
     focal length ``fx`` (same pixels) the width is pulled towards the metric head width (the
     height keeps the box's aspect) and the centre's offset above the face scales with it."""
     x, y, w, h = (float(v) for v in box)
     fw, fh, up = ((options.profile_w, options.profile_h, options.profile_up) if profile
-                  else (options.frontal_w, options.frontal_h, options.frontal_up))
+                  else frontal)
     hw, hh = fw * w, fh * h
     if z is not None and fx and math.isfinite(z) and z > 0 and options.metric_weight > 0:
         wm = options.head_width_m * fx / (z + options.centre_behind_m)

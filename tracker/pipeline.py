@@ -94,9 +94,12 @@ class TrackerOptions:
     # the head box tracked, from the face box: the head's centre is above the face box's
     # (the eyes are about half-way between chin and crown; Haar frames eyebrows to mouth)
     # and the head (with hair) is wider and taller than the face
-    head_box_up: float = 0.4  # in face box heights
-    head_box_w: float = 1.3
-    head_box_h: float = 1.6
+    # measured against the studio's true head boxes (six scenarios: width 0.86-1.23, centre
+    # -0.09..+0.15 face heights above: the detector's framing spread) and the real Kinect
+    # recording's person mask (0.96, 0.13); until session 3: 1.3, 1.6, 0.4
+    head_box_up: float = 0.1  # in face box heights
+    head_box_w: float = 1.05
+    head_box_h: float = 1.3
     # profile boxes, the head's size from depth, the periodic Haar re-check of the head box
     head_box: HeadBoxOptions = field(default_factory=HeadBoxOptions)
     face_width_m: tuple[float, float] = (0.08, 0.30)  # plausible face box widths (with depth)
@@ -788,7 +791,8 @@ class Tracker:
                             o.head.depth_grid, o.head.depth_core, o.head.depth_quantile)[0]
             z = float(zz) if np.isfinite(zz) else None
         return head_box_from_face((x, y, w, h), det.profile, o.head_box, z,
-                                  self.calibration.fx * s)
+                                  self.calibration.fx * s,
+                                  (o.head_box_w, o.head_box_h, o.head_box_up))
 
     def _recheck_head(self, col, depth_w, count: int) -> None:
         """Haar in a small region around the tracked face at the face sizes near its own
@@ -1094,7 +1098,7 @@ class Tracker:
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)
         res = self.body.process(head, parts["left_hand"], parts["right_hand"],
-                                face_px=2 * hs.ref_half[0] * inv / o.head_box.frontal_w)  # Haar's
+                                face_px=2 * hs.ref_half[0] * inv / o.head_box_w)  # Haar's
         for name, r in res.items():
             if r is None:
                 continue

@@ -22,22 +22,22 @@ def test_metric_width_from_depth_whatever_the_detection_size():
     for w in (30.0, 50.0, 70.0):  # detections framing the same face too small / too large
         cx, cy, hw, hh = head_box_from_face((100.0, 80.0, w, w), False, o, z, fx)
         assert 2 * hw == pytest.approx(want, rel=1e-6)
-        assert hh / hw == pytest.approx(o.frontal_h / o.frontal_w)
+        assert hh / hw == pytest.approx(1.3 / 1.05)
         assert cx == pytest.approx(100 + w / 2)
         # the head's centre lies a fixed share of the (corrected) head height above the face's
-        assert (80 + w / 2 - cy) == pytest.approx(o.frontal_up / o.frontal_h * 2 * hh)
+        assert (80 + w / 2 - cy) == pytest.approx(0.1 / 1.3 * 2 * hh)
     # without depth (one camera) the detection's own size, frontal vs profile framing
     _, _, hw, hh = head_box_from_face((0, 0, 40, 40), False, o)
-    assert (2 * hw, 2 * hh) == pytest.approx((o.frontal_w * 40, o.frontal_h * 40))
+    assert (2 * hw, 2 * hh) == pytest.approx((1.05 * 40, 1.3 * 40))
     cx, cy, hw, _ = head_box_from_face((0, 0, 40, 40), True, o)
     assert (cx, cy, 2 * hw) == pytest.approx((20, 20 - o.profile_up * 40, o.profile_w * 40))
     # a detection wildly off (3x) is pulled at most metric_range times
-    _, _, hw, _ = head_box_from_face((0, 0, 3 * want / o.frontal_w, 10), False, o, z, fx)
+    _, _, hw, _ = head_box_from_face((0, 0, 3 * want / 1.05, 10), False, o, z, fx)
     assert 2 * hw == pytest.approx(3 * want / o.metric_range)
     # metric_weight 0 (the paper's configuration): the detection alone
     _, _, hw, _ = head_box_from_face((0, 0, 30, 30), False,
                                      HeadBoxOptions(metric_weight=0.0), z, fx)
-    assert 2 * hw == pytest.approx(o.frontal_w * 30)
+    assert 2 * hw == pytest.approx(1.05 * 30)
 
 
 def test_options_validate():

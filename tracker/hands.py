@@ -89,6 +89,9 @@ class HandFinderOptions:
     geodesic_tip: bool = True
     palm_grow: float = 1.5
     palm_top: float = 0.8
+    # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
+    # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
+    palm_max_shift: float = 0.6
     # occlusion by depth in the face/neck zone: the zone's surface (depth relative to the
     # head's, in template_cells columns x rows that move and scale with the face box) is
     # learned at template_rate a frame while both hands are tracked at least template_clear
@@ -124,7 +127,7 @@ class HandFinderOptions:
                 or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1:
             raise ValueError("HandFinderOptions: neck_below, neck_width >= 0, front_gap_m, "
                              "behind_m > 0")
-        if self.palm_grow < 1 or not 0 < self.palm_top <= 1:
+        if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
                 or self.template_gap_m <= 0 or self.template_clear < 0 \
@@ -396,7 +399,10 @@ class HandFinder:
         o = self.options
         if not o.palm_point or self.last_mask is None:
             return None
-        return palm_centre(self.last_mask, centre, half, o.palm_grow, o.palm_top)
+        p = palm_centre(self.last_mask, centre, half, o.palm_grow, o.palm_top)
+        if p is None or math.hypot(p[0] - centre[0], p[1] - centre[1]) > o.palm_max_shift * half:
+            return None  # the thickest skin near the box is not this hand's palm (a blob beside)
+        return p
 
     def _tip(self, points: np.ndarray, centre: tuple[float, float], hand_half: float,
              shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:

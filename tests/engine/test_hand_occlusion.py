@@ -220,3 +220,15 @@ def test_palm_centre_lies_deeper_in_real_hands_than_the_centroid(shared_data):
         deeper += at(p_) > at(c) + 0.5  # at least half a pixel deeper
     assert total >= 6
     assert deeper >= 0.7 * total
+
+
+def test_the_palm_point_is_only_taken_near_the_trackers_estimate():
+    # the thickest skin near a hand's box can be another blob (a skin-coloured cushion beside
+    # a small hand): then the tracker's own estimate is kept
+    m, truth = _mitten()
+    f = HandFinder()
+    f.last_mask = m
+    p = f.palm((150.0, 118.0), 12.0)
+    assert p is not None and np.hypot(p[0] - truth[0], p[1] - truth[1]) < 1.5
+    assert f.palm((150.0, 128.0), 12.0) is None  # the palm lies 10 px (0.8 half) away
+    assert HandFinder(HandFinderOptions(palm_point=False)).palm((150.0, 118.0), 12.0) is None

@@ -203,6 +203,27 @@ def cast_ellipsoid(xn: np.ndarray, yn: np.ndarray, c: np.ndarray, R: np.ndarray,
     return _solve(a, b, f32(op @ op - 1.0), ahead)
 
 
+def _cap_entries(need: np.ndarray, rdoa: np.ndarray, bard: np.ndarray, dn: np.ndarray,
+                 y: np.ndarray, cap_a, cap_b) -> np.ndarray:
+    """Where the rays ``need`` (flat indices) enter a capsule through an end cap: end a where
+    the cylinder's entry ``y`` lies before a, else end b (``cap_a``/``cap_b``: that sphere's
+    ``|o - p|^2 - r^2``, one value or one per ray); inf where they miss it or it is behind."""
+    rd = rdoa.reshape(-1)[need]
+    near_a = y.reshape(-1)[need] <= 0
+    bb = np.where(near_a, rd, rd - bard.reshape(-1)[need])
+    hs = bb * bb
+    hs -= dn * np.where(near_a, cap_a, cap_b)
+    bad = hs < 0
+    np.maximum(hs, 0, out=hs)
+    np.sqrt(hs, out=hs)
+    ts = -bb
+    ts -= hs
+    ts /= dn
+    bad |= ts <= np.float32(1e-4)
+    ts[bad] = INF
+    return ts
+
+
 def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray, r: float,
                  o: np.ndarray | None = None) -> np.ndarray:
     """Ray-capsule hits: the infinite cylinder first; where its entry lies beyond an end, the
@@ -247,22 +268,8 @@ def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
         miss |= on_cyl
         need = np.flatnonzero(~miss)  # rays that enter through a cap: usually a few
         if need.size:
-            rd = rdoa.reshape(-1)[need]
-            bd = bard.reshape(-1)[need]
-            dn = dd.reshape(-1)[need]
-            near_a = y.reshape(-1)[need] <= 0
-            bb = np.where(near_a, rd, rd - bd)
-            hs = bb * bb
-            hs -= dn * np.where(near_a, cap_a, cap_b)
-            bad = hs < 0
-            np.maximum(hs, 0, out=hs)
-            np.sqrt(hs, out=hs)
-            ts = -bb
-            ts -= hs
-            ts /= dn
-            bad |= ts <= f32(1e-4)
-            ts[bad] = INF
-            out.reshape(-1)[need] = ts
+            out.reshape(-1)[need] = _cap_entries(need, rdoa, bard, dd.reshape(-1)[need], y,
+                                                 cap_a, cap_b)
         return out
     cyl = a > f32(1e-7 * baba)  # not (numerically) parallel to the axis
     aa = np.where(cyl, a, f32(1.0))
@@ -346,24 +353,9 @@ def cast_capsules(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray
     miss |= on_cyl
     need = np.flatnonzero(~miss)
     if need.size:
-        per = dd.size  # rays per capsule
-        kk = need // per
-        rd = rdoa.reshape(-1)[need]
-        bd = bard.reshape(-1)[need]
+        kk = need // dd.size  # the capsule of each ray (dd.size rays per capsule)
         dn = np.broadcast_to(dd, out.shape).reshape(-1)[need]
-        near_a = y.reshape(-1)[need] <= 0
-        bb = np.where(near_a, rd, rd - bd)
-        hs = bb * bb
-        hs -= dn * np.where(near_a, cap_a[kk], cap_b[kk])
-        bad = hs < 0
-        np.maximum(hs, 0, out=hs)
-        np.sqrt(hs, out=hs)
-        ts = -bb
-        ts -= hs
-        ts /= dn
-        bad |= ts <= f32(1e-4)
-        ts[bad] = INF
-        out.reshape(-1)[need] = ts
+        out.reshape(-1)[need] = _cap_entries(need, rdoa, bard, dn, y, cap_a[kk], cap_b[kk])
     return out
 
 

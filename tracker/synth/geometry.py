@@ -203,6 +203,32 @@ def cast_ellipsoid(xn: np.ndarray, yn: np.ndarray, c: np.ndarray, R: np.ndarray,
     return _solve(a, b, f32(op @ op - 1.0), ahead)
 
 
+def _near_root(a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``(-b - sqrt(max(h, 0))) / a``, the nearer root of ``a t^2 + 2 b t + c`` with ``h`` its
+    discriminant (``h`` is overwritten)."""
+    np.maximum(h, 0, out=h)
+    np.sqrt(h, out=h)
+    t = -b
+    t -= h
+    t /= a
+    return t
+
+
+def _cylinder_entry(a: np.ndarray, b: np.ndarray, h: np.ndarray, bard: np.ndarray, baoa,
+                    baba):
+    """The infinite cylinder's entry from the quadratic's terms (``h`` is overwritten): ``t``
+    along each ray, ``y`` its position along the axis (times ``baba``), ``on_cyl`` where the
+    entry lies between the ends, ``miss`` where the ray misses the cylinder (so the capsule)."""
+    miss = h < 0
+    t = _near_root(a, b, h)
+    y = t * bard
+    y += baoa
+    on_cyl = y > 0
+    on_cyl &= y < baba  # the cylinder's entry lies between the ends ...
+    on_cyl &= ~miss  # (where the ray misses the cylinder, y means nothing)
+    return t, y, on_cyl, miss
+
+
 def _cap_entries(need: np.ndarray, rdoa: np.ndarray, bard: np.ndarray, dn: np.ndarray,
                  y: np.ndarray, cap_a, cap_b) -> np.ndarray:
     """Where the rays ``need`` (flat indices) enter a capsule through an end cap: end a where
@@ -214,11 +240,7 @@ def _cap_entries(need: np.ndarray, rdoa: np.ndarray, bard: np.ndarray, dn: np.nd
     hs = bb * bb
     hs -= dn * np.where(near_a, cap_a, cap_b)
     bad = hs < 0
-    np.maximum(hs, 0, out=hs)
-    np.sqrt(hs, out=hs)
-    ts = -bb
-    ts -= hs
-    ts /= dn
+    ts = _near_root(dn, bb, hs)
     bad |= ts <= np.float32(1e-4)
     ts[bad] = INF
     return ts
@@ -250,17 +272,7 @@ def cast_capsule(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray,
     h -= a * f32(baba * float(oa @ oa) - baoa * baoa - r * r * baba)
     cap_a, cap_b = f32(oa @ oa - r * r), f32(ob @ ob - r * r)
     if a.min() > f32(1e-7 * baba):  # the common case: no ray (numerically) along the axis
-        miss = h < 0  # misses the cylinder, so the capsule
-        np.maximum(h, 0, out=h)
-        np.sqrt(h, out=h)
-        t = -b
-        t -= h
-        t /= a
-        y = t * bard
-        y += f32(baoa)
-        on_cyl = y > 0
-        on_cyl &= y < f32(baba)  # the cylinder's entry lies between the ends ...
-        on_cyl &= ~miss  # (where the ray misses the cylinder, y means nothing)
+        t, y, on_cyl, miss = _cylinder_entry(a, b, h, bard, f32(baoa), f32(baba))
         if o is None and min(float(pa[2]), float(pb[2])) - r > 0.01:
             out = np.where(on_cyl, t, INF)  # wholly ahead of the camera: every entry is in front
         else:
@@ -338,17 +350,7 @@ def cast_capsules(xn: np.ndarray, yn: np.ndarray, pa: np.ndarray, pb: np.ndarray
                   for k in range(len(r))])
     cap_a = np.array([oaoa[k] - r[k] * r[k] for k in range(len(r))], np.float32)
     cap_b = np.array([float(ob[k] @ ob[k]) - r[k] * r[k] for k in range(len(r))], np.float32)
-    miss = h < 0
-    np.maximum(h, 0, out=h)
-    np.sqrt(h, out=h)
-    t = -b
-    t -= h
-    t /= a
-    y = t * bard
-    y += col(baoa)
-    on_cyl = y > 0
-    on_cyl &= y < fbaba
-    on_cyl &= ~miss
+    t, y, on_cyl, miss = _cylinder_entry(a, b, h, bard, col(baoa), fbaba)
     out = np.where(on_cyl & (t > f32(1e-4)), t, INF)
     miss |= on_cyl
     need = np.flatnonzero(~miss)

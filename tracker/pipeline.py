@@ -961,6 +961,10 @@ class Tracker:
             self._merge[name] = self._merge[name] + 1 if merged else 0
             if trk.lost or self._merge[name] >= o.merge_frames \
                     or self._notip[name] >= o.notip_frames:
+                if self._merge[name] >= o.merge_frames or self._notip[name] >= o.notip_frames:
+                    # it sat on what is no hand (the face, the other hand, skin that is no
+                    # arm's end): its last place must not guide the search back there
+                    self._last_hand[name] = None
                 trk.reset()
                 self._merge[name] = 0
                 self._notip[name] = 0

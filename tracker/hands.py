@@ -481,6 +481,9 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     return float(p[0]), float(p[1])
 
 
+#: what cv2.distanceTransform gives where no zero pixel exists at all (FLT_MAX)
+_NO_EDGE = 1e30
+
 def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
                 grow: float = 1.5, top: float = 0.8,
                 min_pixels: int = 4) -> tuple[float, float] | None:
@@ -515,6 +518,8 @@ def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
     # (OpenCV counts no pixel outside the image as an edge: a hand cut by the crop is not thin)
     dist = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, 5)
     dmax = float(dist.max())
+    if not dmax < _NO_EDGE:  # no pixel of the crop is off the region: no thickest point
+        return None
     ym, xm = np.unravel_index(int(np.argmax(dist)), dist.shape)
     ys, xs = np.nonzero(dist >= top * dmax)
     # only the plateau around the thickest point (within its own radius): two thick parts

@@ -137,6 +137,10 @@ def test_palm_centre_takes_the_region_under_the_box_and_none_without_skin():
     assert abs(p[0] - truth[0]) < 1.5
     assert palm_centre(np.zeros((240, 320), bool), (150.0, 120.0), 10.0) is None
     assert palm_centre(m, (10.0, 10.0), 5.0) is None  # the box holds no skin
+    # skin over the whole box (a hand nearer than the box is big): no edge, so no thickest
+    # point; the distance transform is FLT_MAX there and its sum overflowed to a NaN point
+    with np.errstate(over="raise", invalid="raise"):
+        assert palm_centre(np.ones((240, 320), bool), (150.0, 120.0), 10.0) is None
     with pytest.raises(ValueError):
         HandFinderOptions(palm_top=0.0)
     with pytest.raises(ValueError):

@@ -128,14 +128,14 @@ def test_bad_colour_is_not_prepared():
 
 
 def test_track_command_output_is_the_same_pipelined_and_sequential(shared_data, tmp_path):
-    """`bodydesk track` runs the pipelined tracker by default; --sequential gives the same file
+    """`bodydesk track --pipelined` gives the same file as the default one-thread tracker
     (a real face video: colour only, so the foreground is decided in the calling thread with
     the hint, and learned in the worker)."""
     from app.cli import main
 
     video = shared_data / "face_video_and_photos_face_recognition" / "short_hamilton_clip.mp4"
     outs = []
-    for extra in ([], ["--sequential"]):
+    for extra in ([], ["--pipelined"]):
         out = tmp_path / f"t{len(extra)}.jsonl"
         assert main(["track", f"video:{video}", "--output", str(out), "--frames", "30",
                      "--quiet", *extra]) == 0

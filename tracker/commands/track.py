@@ -32,10 +32,11 @@ def add_arguments(p) -> None:
     add_frames(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the particle filters")
     p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--sequential", action="store_true",
-                   help="track on one thread (default for a recording or video: the next "
-                        "frame's depth and foreground are computed in a worker thread meanwhile; "
-                        "the output is the same; live input always runs on one thread)")
+    p.add_argument("--pipelined", action="store_true",
+                   help="compute the next frame's depth and foreground in a worker thread while "
+                        "this one is tracked (recordings and videos; the output is the same). "
+                        "Off by default: on a 2-core machine it measured no faster than one "
+                        "thread (OpenCV already uses both cores); try it with more cores")
 
 
 def _spec(spec: str, kind: str | None) -> str:
@@ -111,7 +112,7 @@ def run(args) -> int:
 
         # the pipelined runner reads one frame ahead: from a camera (or --realtime) that would
         # hold each result back by a frame period, so live input is tracked on one thread
-        if args.sequential or args.realtime or getattr(src.info, "live", False):
+        if not args.pipelined or args.realtime or getattr(src.info, "live", False):
             results = (tracker.process(f) for f in frames())
         else:
             from ..pipelined import track_pipelined

@@ -493,14 +493,10 @@ def _silhouettes(sil: dict) -> dict:
     return {k: (np.concatenate(v[0]), np.concatenate(v[1])) for k, v in sil.items()}
 
 
-def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
-                  silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> PersonLayer:
-    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``.
-    Runs of a part's small capsules (boxes up to ``batch_px`` pixels) are cast in one call."""
-    boxes = prim_boxes(cam, prims)
-    roi = _union_roi([boxes])
-    if roi is None:
-        return PersonLayer(roi=None, prims=prims)
+def _cast_and_shade(cam: VirtualCamera, prims: list[Prim], boxes, looks: dict[int, Look],
+                    light: Lighting, roi, silhouette_parts: tuple[str, ...], batch_px: int):
+    """Depth buffer, primitive ids, shaded colour and silhouettes of ``prims`` in a fresh canvas
+    of the region ``roi``."""
     h, w = roi[3] - roi[1], roi[2] - roi[0]
     zbuf = np.full((h, w), INF, np.float32)
     pid = np.full((h, w), -1, np.int16)
@@ -509,6 +505,19 @@ def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look],
     color = np.zeros((h, w, 3), np.float32)
     # flat indices: much faster than 2-D nonzero and gathers
     _shade_into(cam, prims, looks, light, zbuf, pid, color, roi, np.flatnonzero(pid >= 0))
+    return zbuf, pid, color, sil
+
+
+def render_people(cam: VirtualCamera, prims: list[Prim], looks: dict[int, Look], light: Lighting,
+                  silhouette_parts: tuple[str, ...] = (), batch_px: int = 1600) -> PersonLayer:
+    """Cast ``prims`` (camera frame) into ``cam``'s canvas; shade them under ``light``.
+    Runs of a part's small capsules (boxes up to ``batch_px`` pixels) are cast in one call."""
+    boxes = prim_boxes(cam, prims)
+    roi = _union_roi([boxes])
+    if roi is None:
+        return PersonLayer(roi=None, prims=prims)
+    zbuf, pid, color, sil = _cast_and_shade(cam, prims, boxes, looks, light, roi,
+                                            silhouette_parts, batch_px)
     return PersonLayer(roi=roi, color=color, z=zbuf, pid=pid, prims=prims,
                        silhouettes=_silhouettes(sil))
 
@@ -525,13 +534,8 @@ def render_people_shared(cam: VirtualCamera, still: list[Prim], moving: list[lis
     roi = _union_roi([sb] + mbs)
     if roi is None:
         return [PersonLayer(roi=None, prims=still + mv) for mv in moving]
-    h, w = roi[3] - roi[1], roi[2] - roi[0]
-    zbuf0 = np.full((h, w), INF, np.float32)
-    pid0 = np.full((h, w), -1, np.int16)
-    sil0: dict[str, tuple[list, list]] = {}
-    _cast_into(cam, still, sb, zbuf0, pid0, roi, 0, sil0, silhouette_parts, batch_px)
-    color0 = np.zeros((h, w, 3), np.float32)
-    _shade_into(cam, still, looks, light, zbuf0, pid0, color0, roi, np.flatnonzero(pid0 >= 0))
+    zbuf0, pid0, color0, sil0 = _cast_and_shade(cam, still, sb, looks, light, roi,
+                                                silhouette_parts, batch_px)
     S = len(still)
     layers = []
     for mv, mb in zip(moving, mbs):

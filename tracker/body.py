@@ -98,6 +98,13 @@ class BodyOptions:
     elbow_images: bool = True
     chest_half_w_h: float = 0.05  # chest sampling box: half width, fraction of stature
     chest_half_h_h: float = 0.04  # ... half height
+    # the trunk's surface first, from a box around the torso point over most of the chest's
+    # breadth and from near the shoulders' line to near the hips; the chest box's samples
+    # count only within trunk_layer_m of it (hands held at the chest covered 93 % of the
+    # chest box on the studio's `sign`: its median was the hands', 20 cm in front)
+    trunk_half_w_h: float = 0.07
+    trunk_half_h_h: float = 0.13
+    trunk_layer_m: float = 0.08
     chest_gate_m: float = 0.5  # chest samples within this of the head's depth count
     chest_quantile: float = 0.5  # of the chest's depths (above 0.5: arms in front ignored)
     shoulder_quantile: float = 0.5  # of the shoulder's surface depths
@@ -107,6 +114,11 @@ class BodyOptions:
     shoulder_width_from_silhouette: bool = True  # a turned person's shoulders come closer
     deltoid_m: float = 0.05  # shoulder joint centre inside the silhouette's outer edge
     shoulder_band_h: float = 0.04  # rows below the shoulder line used (fraction of H)
+    shoulder_band_up_h: float = 0.0  # ... and above it
+    shoulder_midline: bool = True  # the shoulders centred on the silhouette, not the face
+    shoulder_mid_h: float = 0.05  # the trunk's midline at most this from the head's column
+    torso_on_midline: bool = True  # the torso point on that midline too
+    silhouette_front_m: float = 0.5  # no foreground yet: the person within this in front
     shoulder_edge_quantile: float = 0.75  # of the rows' outer edges
     min_shoulder_half: float = 0.3  # of the proportions' half width (a side view)
     silhouette_rows_h: float = 0.08  # search the shoulder line this far around the prior
@@ -682,19 +694,25 @@ class BodyModel:
         return float((v_top - self.cal.cy) / self.cal.fy * z_head)
 
     def _shoulder_halves(self, images: BodyImages, hx: np.ndarray, sh_y: float,
-                         z_surf: float, half: float) -> dict[str, float] | None:
-        """Each shoulder's distance from the head's column (m) from the silhouette at the
-        torso's depth: the outer edge of the trunk's run at the shoulder line, less a deltoid;
-        never wider than the proportions (an arm held out sideways widens the silhouette, a
-        person turning narrows it), never under ``min_shoulder_half`` of them."""
+                         z_surf: float, half: float) -> tuple[float, dict[str, float]] | None:
+        """The shoulders from the silhouette at the torso's depth: ``(mid, halves)``, the
+        trunk's midline (camera x offset from the head's, m) and each shoulder's distance from
+        it. Per row of the shoulder band the run of the person containing the head's column
+        gives each side's outer edge (a quantile over the rows), each edge no farther out than
+        the proportions' shoulder plus a deltoid (an arm held out sideways widens the
+        silhouette); the midline is the clamped edges' middle (a turned person's trunk is not
+        under the face the head tracker follows: in profile the face is the front of the
+        head), at most ``shoulder_mid_h`` from the head's column; the joints a deltoid inside
+        the edges, between ``min_shoulder_half`` of the proportions (a side view) and the
+        proportions. Without a foreground mask (the background not learned yet) the person
+        is the depth layer around the torso's surface."""
         o = self.options
-        if images.depth is None or images.foreground is None:
+        if images.depth is None:
             return None
         H = self.stature_m()
         k = images.scale
         z = max(float(z_surf), 1e-3)
-        # the deltoids are widest a little below the joints' line
-        top = np.array([hx[0], sh_y, z])
+        top = np.array([hx[0], sh_y - o.shoulder_band_up_h * H, z])
         bot = np.array([hx[0], sh_y + o.shoulder_band_h * H, z])
         (u0, v0), (_, v1) = self.cal.project(np.stack([top, bot])) * k
         h, w = images.shape
@@ -705,18 +723,27 @@ class BodyModel:
         # the person at the torso's depth or anything of theirs in front of it (an arm across
         # the shoulder does not end the silhouette); depth holes on the person count as theirs
         with np.errstate(invalid="ignore"):
-            layer = images.foreground[r0:r1] & ~(zz > z + o.silhouette_band_m)
+            if images.foreground is not None:
+                layer = images.foreground[r0:r1] & ~(zz > z + o.silhouette_band_m)
+            else:
+                layer = (zz <= z + o.silhouette_band_m) & (zz >= z - o.silhouette_front_m)
         left_end, right_end = run_extent(layer, int(round(u0)))
         ok = right_end - left_end > 2
         if not ok.any():
             return None
         m_per_px = z / (self.cal.fx * k)
-        # the image's right (larger u) is the person's left
         q = o.shoulder_edge_quantile
-        re = _rank((right_end[ok] - u0).astype(float), q) * m_per_px
-        le = _rank((u0 - left_end[ok]).astype(float), q) * m_per_px
-        out = {"left": re - o.deltoid_m, "right": le - o.deltoid_m}
-        return {s: float(np.clip(v, o.min_shoulder_half * half, half)) for s, v in out.items()}
+        out_max = half + o.deltoid_m
+        # the image's right (larger u) is the person's left; edges exclusive: the last person
+        # pixel is one inside
+        re = min(_rank((right_end[ok] - 1 - u0).astype(float), q) * m_per_px, out_max)
+        le = min(_rank((u0 - left_end[ok] - 1).astype(float), q) * m_per_px, out_max)
+        mid = 0.0
+        if o.shoulder_midline:
+            mid = float(np.clip(0.5 * (re - le), -o.shoulder_mid_h * H, o.shoulder_mid_h * H))
+        hw = {"left": re - mid - o.deltoid_m, "right": le + mid - o.deltoid_m}
+        return mid, {s: float(np.clip(v, o.min_shoulder_half * half, half))
+                     for s, v in hw.items()}
 
     # ------------------------------------------------------------------ elbows
     def _image_support(self, pts: np.ndarray, images: BodyImages,
@@ -884,11 +911,18 @@ class BodyModel:
         torso = np.array([hx[0], anchor_y + o.torso_drop_h * H, hx[2]])
         sh_z = {"left": hx[2], "right": hx[2]}
         halves = {"left": half, "right": half}
+        mid_x = 0.0  # the trunk's midline from the head's column (camera x, m)
         z_chest = None
         if images is not None:
-            z_chest = self._surface(images, torso, o.chest_half_w_h * H, o.chest_half_h_h * H,
+            z_trunk = self._surface(images, torso, o.trunk_half_w_h * H, o.trunk_half_h_h * H,
                                     z_face - o.chest_gate_m, z_face + o.chest_gate_m,
                                     o.chest_quantile)
+            if z_trunk is not None:
+                z_chest = self._surface(images, torso, o.chest_half_w_h * H,
+                                        o.chest_half_h_h * H, z_trunk - o.trunk_layer_m,
+                                        z_trunk + o.trunk_layer_m, o.chest_quantile)
+                if z_chest is None:
+                    z_chest = z_trunk
         if z_chest is not None:
             torso = np.array([torso[0], torso[1], z_chest + o.torso_behind_m])
             if o.shoulder_silhouette:
@@ -898,15 +932,18 @@ class BodyModel:
             if o.shoulder_width_from_silhouette:
                 seen = self._shoulder_halves(images, hx, sh_y, z_chest, half)
                 if seen is not None:
-                    halves = seen
+                    mid_x, halves = seen
             for side, sign in (("left", 1.0), ("right", -1.0)):
-                p = np.array([hx[0] + sign * halves[side], sh_y, torso[2]])
+                p = np.array([hx[0] + mid_x + sign * halves[side], sh_y, torso[2]])
                 zs = self._surface(images, p, 0.03 * H, 0.02 * H, z_chest - o.shoulder_front_m,
                                    z_chest + o.shoulder_gate_m, o.shoulder_quantile)
                 sh_z[side] = (zs + o.shoulder_behind_m) if (zs is not None and
                                                               o.shoulder_surface) else torso[2]
-        shoulders = {"left": np.array([hx[0] + halves["left"], sh_y, sh_z["left"]]),
-                     "right": np.array([hx[0] - halves["right"], sh_y, sh_z["right"]])}
+        shoulders = {"left": np.array([hx[0] + mid_x + halves["left"], sh_y, sh_z["left"]]),
+                     "right": np.array([hx[0] + mid_x - halves["right"], sh_y,
+                                        sh_z["right"]])}
+        if o.torso_on_midline:
+            torso = np.array([torso[0] + mid_x, torso[1], torso[2]])
         base_c = 0.6 * head.confidence * conf_k
         out["torso"] = (None, torso, base_c)  # (the image points: one projection at the end)
         upper, fore = self.arm_lengths()

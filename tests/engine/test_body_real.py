@@ -127,9 +127,11 @@ def test_real_recording_shoulders_on_the_person_as_they_turn(shared_data):
     """The whole tracker on the real Kinect recording of a person turning round (their depth
     is not registered to the colour: the silhouette is offset). The shoulders must lie on the
     person's (colour) mask on most frames: with the frontal proportions alone they fell off
-    it whenever the person was turned (measured 37 / 25 % of frames; with the silhouette
-    73 / 62 % in session 2, 59 / 60 % since the head box is framed from the detection's size
-    (6b1902d): a known regression, docs/tracker.md); the torso on nearly all."""
+    it whenever the person was turned (measured 37 / 25 % of frames; with the silhouette's
+    width around the face's column 73 / 62 % in session 2, 59 / 60 % since the head box is
+    framed from the detection's size (6b1902d); session 4: centred on the silhouette's
+    midline, and from the depth layer while no foreground is learned yet (the person is there
+    from frame 0): 80 / 82 %); the torso on nearly all (96 %)."""
     import cv2
     from dataclasses import replace
 
@@ -157,7 +159,7 @@ def test_real_recording_shoulders_on_the_person_as_they_turn(shared_data):
         assert 0.3 < t[1] - hd[1] < 0.6  # the torso under the head, metric
     assert n >= 90
     frac = on / n
-    assert frac[0] >= 0.55 and frac[1] >= 0.55 and frac[2] >= 0.95, frac
+    assert frac[0] >= 0.75 and frac[1] >= 0.75 and frac[2] >= 0.95, frac
 
 
 def test_real_one_camera_head_distance_from_the_silhouette(shared_data):

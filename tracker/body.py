@@ -37,6 +37,7 @@ and foreground mask.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -45,6 +46,36 @@ import numpy as np
 from .calib import Calibration
 
 SIDES = ("left", "right")
+
+
+def _norm3(v: np.ndarray) -> float:
+    """The length of a 3-vector (np.linalg.norm's overhead dominates at this size)."""
+    return math.sqrt(float(v @ v))
+
+
+class _Ring:
+    """The last ``n`` floats in a preallocated array (the arm's reaches: ranked every frame
+    a reach is added, so no deque-to-array copy per frame)."""
+
+    def __init__(self, n: int) -> None:
+        self.a = np.empty(max(int(n), 1))
+        self.i = 0
+        self.full = False
+
+    def append(self, x: float) -> None:
+        self.a[self.i] = x
+        self.i += 1
+        if self.i == self.a.size:
+            self.i, self.full = 0, True
+
+    def values(self) -> np.ndarray:
+        return self.a if self.full else self.a[:self.i]
+
+    def __len__(self) -> int:
+        return self.a.size if self.full else self.i
+
+    def clear(self) -> None:
+        self.i, self.full = 0, False
 
 
 @dataclass(frozen=True)
@@ -244,10 +275,10 @@ def elbow_circle(shoulder: np.ndarray, hand: np.ndarray, upper: float, fore: flo
     s = np.asarray(shoulder, float)
     h = np.asarray(hand, float)
     d = h - s
-    L = float(np.linalg.norm(d))
+    L = _norm3(d)
     pref = np.asarray(prefer, float)
     if L < 1e-9:
-        n = np.linalg.norm(pref)
+        n = _norm3(pref)
         p = s + (pref / n if n > 0 else np.array([0.0, 1.0, 0.0])) * upper
         return s, 0.0, np.zeros(3), np.zeros(3), p
     u = d / L
@@ -258,11 +289,11 @@ def elbow_circle(shoulder: np.ndarray, hand: np.ndarray, upper: float, fore: flo
     r = float(np.sqrt(max(upper * upper - a * a, 0.0)))
     c = s + a * u
     p = pref - np.dot(pref, u) * u
-    n = float(np.linalg.norm(p))
+    n = _norm3(p)
     if n < 1e-9:
         alt = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         p = alt - np.dot(alt, u) * u
-        n = float(np.linalg.norm(p))
+        n = _norm3(p)
     e1 = p / n
     e2 = np.array([u[1] * e1[2] - u[2] * e1[1], u[2] * e1[0] - u[0] * e1[2],
                    u[0] * e1[1] - u[1] * e1[0]])  # u x e1 (np.cross is slow on 3-vectors)
@@ -308,7 +339,7 @@ def run_extent(layer: np.ndarray, col: int) -> tuple[np.ndarray, np.ndarray]:
     ``col`` in the run of True containing it (``col`` itself when it is False there), i.e.
     the run spans ``(left, right)`` exclusive. Rows where ``col`` is False get ``(col, col)``."""
     R, C = layer.shape
-    col = int(np.clip(col, 0, C - 1))
+    col = min(max(int(col), 0), C - 1)
     on = layer[:, col]
     right_part = ~layer[:, col:]
     r = np.where(right_part.any(axis=1), right_part.argmax(axis=1), C - col) + col
@@ -373,9 +404,25 @@ class BodyModel:
     def __init__(self, calibration: Calibration, options: BodyOptions | None = None) -> None:
         self.cal = calibration
         self.options = options or BodyOptions()
+        # the intrinsics as floats (Calibration's properties index K on every use)
+        self._fx, self._fy = calibration.fx, calibration.fy
+        self._cx, self._cy = calibration.cx, calibration.cy
+        o = self.options
+        # the elbow's candidates: angles round the bone-length circle, the sampling of the
+        # bones, Fibonacci directions over the upper arm's sphere (fixed for the options)
+        ang = np.arange(o.elbow_candidates) * (2 * np.pi / o.elbow_candidates)
+        self._ring_cos, self._ring_sin = np.cos(ang)[:, None], np.sin(ang)[:, None]
+        self._ring_prior = 0.5 * (1.0 + np.cos(ang))  # 1 at the prior's point, 0 opposite
+        m = o.elbow_bone_samples
+        self._bone_t = ((np.arange(m) + 0.5) / m)[None, :, None]
+        n = o.elbow_sphere_candidates
+        kk = np.arange(n) + 0.5
+        zc = 1.0 - 2.0 * kk / n
+        rr = np.sqrt(np.maximum(1.0 - zc * zc, 0.0))
+        phi = np.pi * (1.0 + 5 ** 0.5) * kk
+        self._sphere_dirs = np.stack([rr * np.cos(phi), rr * np.sin(phi), zc], axis=1)
         self._face_w: deque[float] = deque(maxlen=self.options.size_history)
-        self._reach: dict[str, deque[float]] = {
-            s: deque(maxlen=self.options.arm_history) for s in SIDES}
+        self._reach: dict[str, _Ring] = {s: _Ring(self.options.arm_history) for s in SIDES}
         self._last_elbow: dict[str, np.ndarray | None] = {s: None for s in SIDES}
         self._hand_z: dict[str, float | None] = {s: None for s in SIDES}  # smoothed surfaces
         self._images: BodyImages | None = None
@@ -426,7 +473,7 @@ class BodyModel:
         n = sum(len(d) for d in self._reach.values())
         if n < o.arm_min_samples:
             return 1.0
-        seen = np.fromiter((x for d in self._reach.values() for x in d), float, n)
+        seen = np.concatenate([d.values() for d in self._reach.values()])
         reach = _rank(seen, o.arm_quantile)
         total = (o.upper_arm_h + o.forearm_h) * o.stature_m
         return min(max(reach / total, o.arm_min_factor), o.arm_max_growth)
@@ -445,7 +492,9 @@ class BodyModel:
         return o.upper_arm_h * o.stature_m * k, o.forearm_h * o.stature_m * k
 
     def _point(self, uv, z):
-        return self.cal.backproject(np.array([uv], float), z)[0]
+        """:meth:`Calibration.backproject` of one pixel."""
+        z = float(z)
+        return np.array([(uv[0] - self._cx) / self._fx * z, (uv[1] - self._cy) / self._fy * z, z])
 
     # ------------------------------------------------------------------ hands
     def _hand_surface(self, images: BodyImages, uv, z_track: float) -> float:
@@ -456,7 +505,7 @@ class BodyModel:
             return z_track
         k = images.scale
         h, w = images.shape
-        r = max(1, int(round(self.cal.fx * o.hand_box_m / 2 / max(z_track, 1e-3) * k)))
+        r = max(1, int(round(self._fx * o.hand_box_m / 2 / max(z_track, 1e-3) * k)))
         u, v = int(round(uv[0] * k)), int(round(uv[1] * k))
         y0, y1, x0, x1 = max(v - r, 0), min(v + r + 1, h), max(u - r, 0), min(u + r + 1, w)
         if y1 <= y0 or x1 <= x0:
@@ -493,7 +542,7 @@ class BodyModel:
         the detector): the median of the last ``distance_history`` frames' silhouette
         distances is the head's distance once there are ``distance_min_samples``."""
         o = self.options
-        fx = self.cal.fx
+        fx = self._fx
         if face_px is not None and face_px > 0:
             if face_px != self._det_px:
                 self._det_px = float(face_px)
@@ -553,7 +602,7 @@ class BodyModel:
             return None
         # the silhouette's top: up the head's column from the head point, the last
         # foreground row before two without (searched up to one breadth)
-        vi = int(np.clip(round(v), 0, h - 1))
+        vi = min(max(int(round(v)), 0), h - 1)
         top = None
         r_up = max(vi - int(round(e)), 0)
         up = fg[r_up:vi + 1, col][::-1]
@@ -594,10 +643,12 @@ class BodyModel:
     # ------------------------------------------------------------------ trunk from images
     def _region(self, images: BodyImages, centre: np.ndarray, half_w_m: float, half_h_m: float):
         """Working-image slices of a metric box around a 3D point (None if off the image)."""
-        uv = self.cal.project(centre[None])[0] * images.scale
         z = max(float(centre[2]), 1e-3)
-        hw = max(1, int(round(self.cal.fx * half_w_m / z * images.scale)))
-        hh = max(1, int(round(self.cal.fy * half_h_m / z * images.scale)))
+        k = images.scale
+        uv = ((centre[0] / centre[2] * self._fx + self._cx) * k,
+              (centre[1] / centre[2] * self._fy + self._cy) * k)
+        hw = max(1, int(round(self._fx * half_w_m / z * images.scale)))
+        hh = max(1, int(round(self._fy * half_h_m / z * images.scale)))
         h, w = images.shape
         x0, x1 = int(round(uv[0])) - hw, int(round(uv[0])) + hw + 1
         y0, y1 = int(round(uv[1])) - hh, int(round(uv[1])) + hh + 1
@@ -638,7 +689,7 @@ class BodyModel:
         r0, r1 = max(int(round(v0)), 0), min(int(round(v1)) + 1, h)
         if r1 - r0 < 3:
             return None
-        reach = self.cal.fx * (half_m + 0.06 * H) / z * k  # outer edge of the deltoids, px
+        reach = self._fx * (half_m + 0.06 * H) / z * k  # outer edge of the deltoids, px
         c0, c1 = max(int(round(u0 - 1.5 * reach)), 0), min(int(round(u0 + 1.5 * reach)) + 1, w)
         if c1 - c0 < 3:
             return None
@@ -657,7 +708,7 @@ class BodyModel:
         v = (r0 + hit[0] + 0.5) / k
         # the silhouette's top at the shoulder is the top of the deltoid: the joint is about a
         # deltoid's radius lower
-        y_top = (v - self.cal.cy) / self.cal.fy * z
+        y_top = (v - self._cy) / self._fy * z
         return float(y_top + o.shoulder_behind_m)
 
     def _vertex_y(self, images: BodyImages, uv, z_face: float, z_head: float) -> float | None:
@@ -672,8 +723,8 @@ class BodyModel:
         k = images.scale
         z = max(float(z_face), 1e-3)
         u, v = uv[0] * k, uv[1] * k
-        bw = max(1, int(round(self.cal.fx * o.vertex_band_h * H / z * k)))
-        reach = int(round(self.cal.fy * o.vertex_search_h * H / z * k))
+        bw = max(1, int(round(self._fx * o.vertex_band_h * H / z * k)))
+        reach = int(round(self._fy * o.vertex_search_h * H / z * k))
         h, w = images.shape
         c0, c1 = max(int(round(u)) - bw, 0), min(int(round(u)) + bw + 1, w)
         r1 = min(int(round(v)), h)
@@ -691,7 +742,7 @@ class BodyModel:
         if i == 0:
             return None
         v_top = (r1 - i + 0.5) / k
-        return float((v_top - self.cal.cy) / self.cal.fy * z_head)
+        return float((v_top - self._cy) / self._fy * z_head)
 
     def _shoulder_halves(self, images: BodyImages, hx: np.ndarray, sh_y: float,
                          z_surf: float, half: float) -> tuple[float, dict[str, float]] | None:
@@ -712,9 +763,9 @@ class BodyModel:
         H = self.stature_m()
         k = images.scale
         z = max(float(z_surf), 1e-3)
-        top = np.array([hx[0], sh_y - o.shoulder_band_up_h * H, z])
-        bot = np.array([hx[0], sh_y + o.shoulder_band_h * H, z])
-        (u0, v0), (_, v1) = self.cal.project(np.stack([top, bot])) * k
+        u0 = (hx[0] / z * self._fx + self._cx) * k
+        v0 = ((sh_y - o.shoulder_band_up_h * H) / z * self._fy + self._cy) * k
+        v1 = ((sh_y + o.shoulder_band_h * H) / z * self._fy + self._cy) * k
         h, w = images.shape
         r0, r1 = max(int(round(v0)), 0), min(int(round(v1)) + 1, h)
         if r1 <= r0 or not 0 <= u0 < w:
@@ -731,7 +782,7 @@ class BodyModel:
         ok = right_end - left_end > 2
         if not ok.any():
             return None
-        m_per_px = z / (self.cal.fx * k)
+        m_per_px = z / (self._fx * k)
         q = o.shoulder_edge_quantile
         out_max = half + o.deltoid_m
         # the image's right (larger u) is the person's left; edges exclusive: the last person
@@ -740,10 +791,11 @@ class BodyModel:
         le = min(_rank((u0 - left_end[ok] - 1).astype(float), q) * m_per_px, out_max)
         mid = 0.0
         if o.shoulder_midline:
-            mid = float(np.clip(0.5 * (re - le), -o.shoulder_mid_h * H, o.shoulder_mid_h * H))
-        hw = {"left": re - mid - o.deltoid_m, "right": le + mid - o.deltoid_m}
-        return mid, {s: float(np.clip(v, o.min_shoulder_half * half, half))
-                     for s, v in hw.items()}
+            lim = o.shoulder_mid_h * H
+            mid = min(max(0.5 * (re - le), -lim), lim)
+        lo = o.min_shoulder_half * half
+        return mid, {"left": min(max(re - mid - o.deltoid_m, lo), half),
+                     "right": min(max(le + mid - o.deltoid_m, lo), half)}
 
     # ------------------------------------------------------------------ elbows
     def _image_support(self, pts: np.ndarray, images: BodyImages,
@@ -807,7 +859,7 @@ class BodyModel:
         ``(candidates (n, 3), their arm points (n, k, 3), prior (n,), scale, fallback)``."""
         o = self.options
         use_img = images is not None and images.usable and o.elbow_images
-        reach = float(np.linalg.norm(hand - sh))
+        reach = _norm3(hand - sh)
         if use_img and o.out_of_reach > 0 and reach > o.out_of_reach * (upper + fore):
             return self._elbow_free_plan(sh, upper, pref, hand)
         c, r, e1, e2, straight = elbow_circle(sh, hand, upper, fore, pref)
@@ -815,37 +867,25 @@ class BodyModel:
             return straight
         if not use_img or r < 1e-6:
             return c + r * e1
-        n = o.elbow_candidates
-        ang = np.arange(n) * (2 * np.pi / n)
-        cand = c[None] + r * (np.cos(ang)[:, None] * e1[None] + np.sin(ang)[:, None] * e2[None])
-        m = o.elbow_bone_samples
-        t = (np.arange(m) + 0.5) / m
-        up_pts = sh[None, None] + t[None, :, None] * (cand[:, None] - sh[None, None])
-        fo_pts = cand[:, None] + t[None, :, None] * (hand[None, None] - cand[:, None])
+        cand = c[None] + r * (self._ring_cos * e1[None] + self._ring_sin * e2[None])
+        t = self._bone_t
+        up_pts = sh[None, None] + t * (cand[:, None] - sh[None, None])
+        fo_pts = cand[:, None] + t * (hand[None, None] - cand[:, None])
         pts = np.concatenate([up_pts, fo_pts, cand[:, None]], axis=1)  # (n, 2m+1, 3)
-        prior = 0.5 * (1.0 + np.cos(ang))  # 1 at the prior's point, 0 opposite
-        return cand, pts, prior, 2 * r, c + r * e1
+        return cand, pts, self._ring_prior, 2 * r, c + r * e1
 
     def _elbow_free_plan(self, sh, upper, pref, hand):
         """Candidates on the sphere of the upper arm's length around the shoulder, scored by
         the image of the upper arm alone (the hand is not trusted); straight towards the hand
         when the image does not decide."""
-        o = self.options
-        n = o.elbow_sphere_candidates
-        # Fibonacci directions over the sphere
-        k = np.arange(n) + 0.5
-        zc = 1.0 - 2.0 * k / n
-        rr = np.sqrt(np.maximum(1.0 - zc * zc, 0.0))
-        phi = np.pi * (1.0 + 5 ** 0.5) * k
-        dirs = np.stack([rr * np.cos(phi), rr * np.sin(phi), zc], axis=1)
+        dirs = self._sphere_dirs
         cand = sh[None] + upper * dirs
-        m = o.elbow_bone_samples
-        t = (np.arange(m) + 0.5) / m
-        pts = np.concatenate([sh[None, None] + t[None, :, None] * (cand[:, None] - sh[None, None]),
+        t = self._bone_t
+        pts = np.concatenate([sh[None, None] + t * (cand[:, None] - sh[None, None]),
                               cand[:, None]], axis=1)
-        pn = pref / max(float(np.linalg.norm(pref)), 1e-9)
+        pn = pref / max(_norm3(pref), 1e-9)
         prior = 0.5 * (1.0 + dirs @ pn)
-        u = (hand - sh) / max(float(np.linalg.norm(hand - sh)), 1e-9)
+        u = (hand - sh) / max(_norm3(hand - sh), 1e-9)
         return cand, pts, prior, 2 * upper, sh + upper * u
 
     def _elbow_finish(self, side: str, plan, image: np.ndarray) -> np.ndarray:
@@ -883,7 +923,7 @@ class BodyModel:
         else:
             z_face = head.depth
             if head.width_px > 0:
-                self._face_w.append(head.width_px * z_face / self.cal.fx)
+                self._face_w.append(head.width_px * z_face / self._fx)
         if not (o.use_images and images is not None and images.usable) or mono \
                 or not np.isfinite(z_face):
             images = None
@@ -978,7 +1018,7 @@ class BodyModel:
                 hc = part.confidence
             hand = self._point(part.uv, z_hand)
             out[f"{side}_hand"] = (part.uv, hand, hc)
-            reach = float(np.linalg.norm(hand - sh))
+            reach = _norm3(hand - sh)
             # a reach beyond the longest arm allowed is a wrong hand, not a long arm
             if not mono and part.depth is not None \
                     and reach <= o.arm_max_growth * (o.upper_arm_h + o.forearm_h) * o.stature_m:

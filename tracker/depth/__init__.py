@@ -20,6 +20,7 @@ from .stereo import (
     compute_disparity,
     depth_to_disparity,
     disparity_to_depth,
+    edge_check,
     fixed_to_float,
     lr_consistency,
     rectify,
@@ -28,7 +29,7 @@ from .stereo import (
 __all__ = [
     "DepthResult", "RGBDDepth", "RGBDOptions", "Rectification", "StereoDepth", "StereoOptions",
     "bench_stereo", "compute_disparity", "depth_to_disparity", "depth_units_to_m",
-    "disparity_to_depth", "fixed_to_float", "lr_consistency", "make_depth_stage", "rectify",
+    "disparity_to_depth", "edge_check", "fixed_to_float", "lr_consistency", "make_depth_stage", "rectify",
 ]
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..calib import Calibration
 from ..types import Frame
-from .stereo import StereoDepth, StereoOptions
+from .stereo import StereoDepth, StereoOptions, compute_disparity, depth_to_disparity
 from .synthetic import render_stereo, room_scene, synthetic_rig
 
 
@@ -231,6 +231,212 @@ def studio_accuracy(scenarios: Sequence[str] = ("calm", "skin"), step: int = 6, 
     return rows
 
 
+# --------------------------------------------------------------------------- edge quality
+@dataclass(frozen=True)
+class EdgeOptions:
+    """How depth-edge quality is scored, in full-resolution disparity pixels.
+
+    A true depth discontinuity is a 4-neighbour pair whose true disparities differ by more than
+    ``jump_px``; the pixels within ``band_px`` of one are "near edges", the rest "away". A pixel
+    is bad when its disparity is off by more than ``bad_px`` (Middlebury's "bad 2.0"); a pixel on
+    the far side of an edge (its true disparity ``jump_px`` below the largest within
+    ``band_px``) whose estimate is more than ``bad_px`` too near is *fattened*: it took the
+    nearer surface's depth.
+    """
+
+    jump_px: float = 4.0
+    band_px: int = 15
+    bad_px: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.jump_px <= 0 or self.band_px < 1 or self.bad_px <= 0:
+            raise ValueError("EdgeOptions: jump_px and bad_px must be > 0, band_px >= 1")
+
+
+def edge_counts(est: np.ndarray, truth: np.ndarray, options: EdgeOptions = EdgeOptions()
+                ) -> dict[str, float]:
+    """Raw counts for :func:`edge_summary` of one disparity map against its truth (both in the
+    same pixels, larger = nearer, NaN = unknown)."""
+    o = options
+    known = np.isfinite(truth)
+    t0 = np.where(known, truth, np.float32(-1e6)).astype(np.float32)
+    near_edge = np.zeros(truth.shape, bool)
+    for ax in (0, 1):
+        a = np.take(t0, np.arange(t0.shape[ax] - 1), axis=ax)
+        b = np.take(t0, np.arange(1, t0.shape[ax]), axis=ax)
+        both = (a > -1e5) & (b > -1e5)
+        hi_a = both & (a - b > o.jump_px)
+        hi_b = both & (b - a > o.jump_px)
+        sl_a = [slice(None)] * 2
+        sl_b = [slice(None)] * 2
+        sl_a[ax] = slice(0, t0.shape[ax] - 1)
+        sl_b[ax] = slice(1, t0.shape[ax])
+        near_edge[tuple(sl_a)] |= hi_a
+        near_edge[tuple(sl_b)] |= hi_b
+    dist = cv2.distanceTransform((~near_edge).view(np.uint8), cv2.DIST_L2, 5)
+    k = 2 * o.band_px + 1
+    local_max = cv2.dilate(t0, np.ones((k, k), np.uint8))
+    band = known & (dist <= o.band_px)
+    away = known & ~band
+    valid = np.isfinite(est)
+    with np.errstate(invalid="ignore"):
+        err = est - truth
+        bad = valid & known & (np.abs(err) > o.bad_px)
+        far = band & (truth < local_max - o.jump_px) & ~near_edge
+        fat = far & valid & (err > o.bad_px)
+    return {"edge_px": float(near_edge.sum()), "band": float(band.sum()),
+            "band_valid": float((band & valid).sum()), "band_bad": float((band & bad).sum()),
+            "away": float(away.sum()), "away_valid": float((away & valid).sum()),
+            "away_bad": float((away & bad).sum()), "far": float(far.sum()),
+            "fat": float(fat.sum()),
+            "fat_p90": float(np.percentile(dist[fat], 90)) if fat.any() else 0.0}
+
+
+def edge_summary(counts: Sequence[dict[str, float]]) -> dict[str, float]:
+    """Pooled edge quality: ``fat_width`` = fattened pixels per true edge pixel (for a vertical
+    edge, the mean width in px of the band that took the nearer depth), ``fat_p90`` (px from the
+    edge, the worst frame's), bad and valid rates near edges and away."""
+    tot = {k: sum(c[k] for c in counts) for k in counts[0] if k != "fat_p90"}
+    r = lambda a, b: tot[a] / max(1.0, tot[b])  # noqa: E731
+    return {"fat_width": r("fat", "edge_px"), "fat_far": r("fat", "far"),
+            "fat_p90": max(c["fat_p90"] for c in counts),
+            "band_bad": r("band_bad", "band_valid"), "band_valid": r("band_valid", "band"),
+            "away_bad": r("away_bad", "away_valid"), "away_valid": r("away_valid", "away")}
+
+
+def studio_truth(src, i: int) -> tuple[Frame, np.ndarray]:
+    """Frame ``i`` of a stereo :class:`~tracker.synth.SyntheticSource` and the true depth (m) at
+    each raw left pixel (the room with the people's layer at the frame's own time; inf = none)."""
+    frame = src.render(i)
+    view = src.views[0]
+    z = view.bg_z.astype(np.float32, copy=True)
+    hit = src._layer_cache.get(i)
+    layer = hit[1] if hit is not None else None
+    if layer is not None and layer.roi is not None:
+        u0, v0, u1, v1 = layer.roi
+        np.minimum(z[v0:v1, u0:u1], layer.z, out=z[v0:v1, u0:u1])
+    cam = view.cam
+    if cam.map_x is not None:
+        z = cv2.remap(z, cam.map_x, cam.map_y, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+    return frame, z
+
+
+EDGE_VARIANTS: tuple[tuple[str, dict], ...] = (
+    ("no edge check (session 3)", {"edge_check": False}),
+    ("default (edge check)", {}),
+    ("full left-right check, no edge check", {"lr_check": "full", "edge_check": False}),
+    ("full left-right check + edge check", {"lr_check": "full"}),
+)
+
+#: the studio's scoring: 3 full-resolution px is 1.2 px at the stage's 0.4 processing scale
+STUDIO_EDGES = EdgeOptions(bad_px=3.0)
+
+
+def studio_edges(scenarios: Sequence[str] = ("calm", "cross", "lights", "gestures", "skin"),
+                 step: int = 25, seed: int = 7, first: int = 30,
+                 variants: Sequence[tuple[str, dict]] = EDGE_VARIANTS,
+                 options: EdgeOptions = STUDIO_EDGES) -> list[dict]:
+    """Edge quality of the stereo stage on the studio's frames ``first, first + step, ...``
+    (truth: :func:`studio_truth`, in the working range), per scenario and variant."""
+    from ..synth import SyntheticSource
+
+    rows = []
+    for name in scenarios:
+        src = SyntheticSource(name, kind="stereo", frames=300, seed=seed)
+        data = [studio_truth(src, i) for i in range(first, 300, step)]
+        for label, kw in variants:
+            opts = replace(StereoOptions(), **kw)
+            st = StereoDepth(src.calibration, opts)
+            Q = st.rect.Q
+            counts = []
+            for f, z in data:
+                zt = np.where((z >= opts.min_depth_m) & (z <= opts.max_depth_m), z, np.nan)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    dt = np.asarray(depth_to_disparity(zt, Q), np.float32)
+                    de = np.asarray(depth_to_disparity(st.process(f).depth_m, Q), np.float32)
+                counts.append(edge_counts(de, dt, options))
+            rows.append({"scenario": name, "variant": label, "frames": len(data),
+                         **edge_summary(counts)})
+    return rows
+
+
+def middlebury_edges(variants: Sequence[tuple[str, dict]] = EDGE_VARIANTS,
+                     options: EdgeOptions = EdgeOptions()) -> list[dict]:
+    """Edge quality of :func:`compute_disparity` on Middlebury 2014 "Motorcycle" (scikit-image's
+    copy, with ground truth), per variant."""
+    from skimage import data as skdata
+
+    left, right, gt = skdata.stereo_motorcycle()
+    left = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)
+    right = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)
+    gt = np.asarray(gt, np.float32)
+    rows = []
+    for label, kw in variants:
+        opts = replace(StereoOptions(min_disparity=0, num_disparities=80), **kw)
+        d = compute_disparity(left, right, opts)
+        rows.append({"scenario": "Motorcycle", "variant": label, "frames": 1,
+                     **edge_summary([edge_counts(d, gt, options)])})
+    return rows
+
+
+def format_edges(rows: Sequence[dict]) -> str:
+    lines = ["| scenario | variant | fattening width px | far side fattened | fattened p90 px | "
+             "near edges: bad | near edges: valid | away: bad | away: valid |", "|" + "---|" * 9]
+    for r in rows:
+        lines.append(f"| {r['scenario']} | {r['variant']} | {r['fat_width']:.2f} | "
+                     f"{100 * r['fat_far']:.1f} % | {r['fat_p90']:.0f} | "
+                     f"{100 * r['band_bad']:.1f} % | {100 * r['band_valid']:.1f} % | "
+                     f"{100 * r['away_bad']:.1f} % | {100 * r['away_valid']:.1f} % |")
+    return "\n".join(lines)
+
+
+def tracker_ab(scenarios: Sequence[str], seed: int, cache: str | None,
+               variants: Sequence[tuple[str, dict]] = EDGE_VARIANTS[:2],
+               frames: int = 300) -> list[dict]:
+    """The tracker (default configuration) on stereo studio scenarios with each depth variant
+    (``StereoOptions`` overrides), in one process: head and hands accuracy, pixel and 3D errors.
+
+    Renders through ``bodydesk bench``'s cache (``{scenario}_stereo_{frames}_{seed}``)."""
+    from ..commands.bench import render
+    from ..evaluation import evaluate
+    from ..pipeline import Tracker, TrackerOptions
+
+    rows = []
+    for name in scenarios:
+        cal, fs, gt, _, fps = render(name, "stereo", frames, seed=seed, cache=cache)
+        for label, kw in variants:
+            tr = Tracker(cal, replace(TrackerOptions(), stereo=replace(StereoOptions(), **kw)))
+            preds = [tr.process(f).frame_json() for f in fs]
+            rep = evaluate(gt, preds, fps=fps, labels=None)
+            row = {"scenario": name, "seed": seed, "variant": label}
+            for j in ("head", "left_hand", "right_hand", "left_elbow", "right_elbow"):
+                sc = rep.joints.get(j)
+                row[j] = None if sc is None else sc.to_dict()
+            rows.append(row)
+    return rows
+
+
+def format_ab(rows: Sequence[dict]) -> str:
+    def pct(v):
+        return "-" if v is None or v.get("accuracy") is None else f"{100 * v['accuracy']:.1f}"
+
+    def px(v):
+        return "-" if v is None or v.get("mean_px") is None else f"{v['mean_px']:.1f}"
+
+    def cm(v):
+        return "-" if v is None or v.get("median_3d_m") is None else f"{100 * v['median_3d_m']:.1f}"
+
+    lines = ["| scenario | seed | variant | head % | head px | head 3D cm | L hand % | R hand % | "
+             "L/R hand px | L/R hand 3D cm | L/R elbow 3D cm |", "|" + "---|" * 11]
+    for r in rows:
+        lines.append(f"| {r['scenario']} | {r['seed']} | {r['variant']} | {pct(r['head'])} | "
+                     f"{px(r['head'])} | {cm(r['head'])} | {pct(r['left_hand'])} | "
+                     f"{pct(r['right_hand'])} | {px(r['left_hand'])}/{px(r['right_hand'])} | "
+                     f"{cm(r['left_hand'])}/{cm(r['right_hand'])} | "
+                     f"{cm(r['left_elbow'])}/{cm(r['right_elbow'])} |")
+    return "\n".join(lines)
+
+
 def format_studio(rows: Sequence[dict]) -> str:
     lines = ["| variant | head median cm | head p90 cm | hands median cm | hands p90 cm | "
              "hands > 4 cm | hands without depth |", "|" + "---|" * 7]
@@ -264,14 +470,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--sweep", action="store_true", help="compare the option variants (slow)")
     p.add_argument("--studio", action="store_true",
                    help="depth at the synthetic studio's heads and hands, per variant (slow)")
+    p.add_argument("--edges", action="store_true",
+                   help="depth-edge quality (fattening, bad pixels near and away from edges) on "
+                        "the studio and Middlebury Motorcycle, per variant (slow)")
+    p.add_argument("--seed", type=int, default=7, help="studio seed for --edges and --tracker")
+    p.add_argument("--tracker", nargs="+", metavar="SCENARIO",
+                   help="track these stereo scenarios with and without the edge check")
+    p.add_argument("--cache", help="rendering cache folder for --tracker (as bodydesk bench)")
     p.add_argument("--repeats", type=int, default=30)
     a = p.parse_args(argv)
     print(f"CPU: {cpu_description()}; OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads")
     if a.studio:
         print(format_studio(studio_accuracy()))
+    if a.edges:
+        print(format_edges(studio_edges(seed=a.seed) + middlebury_edges()))
+    if a.tracker:
+        print(format_ab(tracker_ab(a.tracker, a.seed, a.cache)), flush=True)
     if a.sweep:
         print(format_rows(sweep(repeats=a.repeats)))
-    if not (a.sweep or a.studio):
+    if not (a.sweep or a.studio or a.edges or a.tracker):
         ms = bench_stereo(repeats=a.repeats)
         print("stereo depth at 640x480, median ms: "
               + ", ".join(f"{k} {v:.2f}" for k, v in ms.items()))

@@ -71,6 +71,15 @@ class StereoOptions:
     refine_max_step: float = 0.75  # a refinement step larger than this (px) is not applied
     refine_min_texture: float = 0.0  # mean squared x-gradient (grey levels^2/px^2) needed to refine
     refine_max_spread: float = 2.0  # px; no refinement where the window spans a depth edge
+    # the grey-level-guided edge check (docs/stereo.md "Depth edges"); px at the processing
+    # scale, grey levels for the variance floor
+    edge_check: bool = True
+    edge_jump: float = 3.0  # disparity step (px) that makes a depth edge
+    edge_window: int = 27  # side of the window in which near and far sides are told apart
+    edge_reach: int = 5  # near pixels within this many px of a far one are checked
+    edge_stats_window: int = 15  # side of the window of the two sides' grey-level statistics
+    edge_margin: float = 2.0  # far side's negative log-likelihood (x2) must win by this much
+    edge_var_floor: float = 4.0  # grey levels^2 added to both sides' variances
     alpha: float = 1.0  # stereoRectify free scaling: 1 keeps every raw pixel (measured: the
     #                     border rows and columns, where hands hang, keep their depth)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
@@ -120,6 +129,16 @@ class StereoOptions:
                 "refine_max_spread > 0")
         if self.num_threads is not None and self.num_threads < 0:
             bad("num_threads must be >= 0")
+        if (self.edge_jump <= 0 or self.edge_reach < 1 or self.edge_margin < 0
+                or self.edge_var_floor <= 0):
+            bad("edge_jump and edge_var_floor must be > 0, edge_reach >= 1, edge_margin >= 0")
+        for name in ("edge_window", "edge_stats_window"):
+            v = getattr(self, name)
+            if v < 3 or v % 2 == 0:
+                bad(f"{name} must be an odd number >= 3, got {v}")
+        if self.edge_window <= 2 * self.edge_reach + 1:
+            bad(f"edge_window ({self.edge_window}) must be wider than the reach's "
+                f"2 * {self.edge_reach} + 1: the near side's statistics come from beyond the reach")
 
     def with_range(self, min_disparity: int, num_disparities: int) -> "StereoOptions":
         from dataclasses import replace
@@ -263,6 +282,66 @@ def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, 
     return out
 
 
+def edge_check(disparity: np.ndarray, guide: np.ndarray, *, jump: float, window: int, reach: int,
+               stats_window: int, margin: float = 0.0, var_floor: float = 4.0) -> np.ndarray:
+    """Invalidate the near side's disparities that look like the far side (foreground fattening).
+
+    Matching windows and SGM's smoothness carry a near surface's disparity a few pixels onto the
+    weakly textured surface behind it (in the left view mostly on the near object's left, the
+    side the right camera cannot see). At a depth edge (a disparity step of more than ``jump``
+    within ``window``) the pixels are split into a *far* side and a *near* side; the near
+    pixels within ``reach`` of a far one are the suspects, the near pixels beyond are the near
+    side's *core*. Each suspect is given to whichever side's local grey-level Gaussian (mean
+    and variance over ``stats_window``, the far pixels / the core pixels, variances floored by
+    ``var_floor``) explains its grey level better; when the far side wins by ``margin`` (in
+    negative log-likelihood), its disparity becomes NaN: unknown, not refilled. Where both sides
+    look alike (a hand before a skin-coloured wall, an arm before the body) nothing is dropped.
+    ``guide``: the rectified left image (grey uint8) the disparity belongs to.
+    """
+    d = np.asarray(disparity, np.float32)
+    valid = np.isfinite(d)
+    kw = cv2.getStructuringElement(cv2.MORPH_RECT, (window, window))
+    with np.errstate(invalid="ignore"):
+        hi = cv2.dilate(np.where(valid, d, np.float32(-1e6)), kw)
+        lo = cv2.erode(np.where(valid, d, np.float32(1e6)), kw)
+        near = d > lo + np.float32(jump)
+        far = d < hi - np.float32(jump)
+    kr = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
+    far_near = cv2.dilate(far.view(np.uint8), kr).view(bool)
+    suspect = near & far_near
+    out = d.copy()
+    if not suspect.any():
+        return out
+    # only the suspects' bounding box (plus the statistics' reach) needs the statistics
+    rows = np.flatnonzero(suspect.any(axis=1))
+    cols = np.flatnonzero(suspect.any(axis=0))
+    r = stats_window // 2
+    h, w = d.shape
+    y0, y1 = max(0, rows[0] - r), min(h, rows[-1] + r + 1)
+    x0, x1 = max(0, cols[0] - r), min(w, cols[-1] + r + 1)
+    g = _to_grey(guide)[y0:y1, x0:x1]
+    sus = suspect[y0:y1, x0:x1]
+    ks = (stats_window, stats_window)
+    flat = np.flatnonzero(sus)
+    v = g.reshape(-1)[flat].astype(np.float64)
+    nll = []
+    for m in (far[y0:y1, x0:x1], (near & ~far_near)[y0:y1, x0:x1]):
+        m8 = np.ascontiguousarray(m).view(np.uint8)
+        gm = cv2.copyTo(g, m8)
+        box = dict(normalize=False, borderType=cv2.BORDER_CONSTANT)
+        n = cv2.boxFilter(m8, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
+        s1 = cv2.boxFilter(gm, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
+        s2 = cv2.sqrBoxFilter(gm, cv2.CV_64F, ks, **box).reshape(-1)[flat]
+        k = np.maximum(n, 1.0)
+        mu = s1 / k
+        var = np.maximum(s2 / k - mu * mu, 0.0) + var_floor
+        nll.append(np.where(n > 0, (v - mu) ** 2 / var + np.log(var), np.inf))
+    drop = (nll[0] + margin < nll[1]) & np.isfinite(nll[1])
+    ys, xs = np.divmod(flat[drop], x1 - x0)
+    out[ys + y0, xs + x0] = np.nan
+    return out
+
+
 def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
                       options: StereoOptions | None = None, *, matcher=None) -> np.ndarray:
     """Left-view disparity of an already rectified pair, float32 pixels, NaN = invalid.
@@ -294,6 +373,10 @@ def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
         rraw = _match(cv2.flip(rg, 1), cv2.flip(lg, 1), matcher, min_d, num_d, options.pad_left)
         dr = cv2.flip(fixed_to_float(rraw, min_d), 1)
         d[~lr_consistency(d, dr, options.lr_max_diff)] = np.nan
+    if options.edge_check:
+        d = edge_check(d, lg, jump=options.edge_jump, window=options.edge_window,
+                       reach=options.edge_reach, stats_window=options.edge_stats_window,
+                       margin=options.edge_margin, var_floor=options.edge_var_floor)
     return d
 
 

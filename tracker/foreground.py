@@ -39,7 +39,7 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Mapping
 
 import cv2
@@ -300,23 +300,45 @@ def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
     # opponent axes (r - (g + b) / 2, sqrt(3) / 2 (g - b)) over their length, so no atan2,
     # cos or sin is needed (the same values to float32 rounding)
     a = np.asarray(bgr, dtype=np.float32)
-    b, g, r = a[..., 0], a[..., 1], a[..., 2]
+    shape = a.shape
+    # contiguous planes (cheaper than cv2.split for float32), every operation in place where
+    # it can be: the same float32 products and sums in the same order as the plain formulas
+    # (identical values), fewer and faster passes
+    b, g, r = np.ascontiguousarray(np.moveaxis(a.reshape(-1, 1, 3) if a.ndim != 3 else a, -1, 0))
     gb = g + b
-    i = (r + gb) * np.float32(1.0 / (3.0 * 255.0))
-    mn = np.minimum(np.minimum(r, g), b) * np.float32(1.0 / 255.0)
-    den = r - np.float32(0.5) * gb
-    num = np.float32(0.8660254) * (g - b)
-    norm = np.sqrt(den * den + num * num)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(i > 1e-6, 1.0 - mn / np.maximum(i, np.float32(1e-6)), np.float32(0.0))
-        # S is 0 for grey pixels (hue 0 there: cos 1, sin 0, times S = 0)
-        w = np.where((s > 1e-6) & (norm > 0), s / norm, np.float32(0.0))
-    w *= np.minimum(i * np.float32(1.0 / dark_intensity), np.float32(1.0))
-    out = np.empty(a.shape, np.float32)
-    np.multiply(w, den, out=out[..., 0])
-    np.multiply(w, num, out=out[..., 1])
-    out[..., 2] = i
-    return out
+    i = r + gb
+    i *= np.float32(1.0 / (3.0 * 255.0))
+    mn = np.minimum(r, g)
+    np.minimum(mn, b, out=mn)
+    mn *= np.float32(1.0 / 255.0)
+    gb *= np.float32(0.5)
+    den = np.subtract(r, gb, out=r)  # r - (g + b) / 2
+    num = np.subtract(g, b, out=g)
+    num *= np.float32(0.8660254)  # sqrt(3) / 2 (g - b)
+    norm = den * den
+    norm += num * num
+    np.sqrt(norm, out=norm)
+    # S = 1 - min / I (0 for black); S is 0 for grey pixels (hue 0: cos 1, sin 0, times S)
+    s = np.maximum(i, np.float32(1e-6))
+    np.divide(mn, s, out=s)
+    np.subtract(np.float32(1.0), s, out=s)
+    keep = (i > 1e-6) & (s > 1e-6) & (norm > 0)
+    w = np.zeros(i.shape, np.float32)
+    np.divide(s, norm, out=w, where=keep)
+    dark = np.multiply(i, np.float32(1.0 / dark_intensity), out=mn)
+    np.minimum(dark, np.float32(1.0), out=dark)
+    w *= dark
+    den *= w
+    num *= w
+    return cv2.merge((den, num, i)).reshape(shape)
+
+
+@lru_cache(maxsize=8)
+def _floors(min_sigma_chroma: float, min_sigma_intensity: float) -> np.ndarray:
+    f = np.array([min_sigma_chroma ** 2, min_sigma_chroma ** 2, min_sigma_intensity ** 2],
+                 np.float32)
+    f.flags.writeable = False
+    return f
 
 
 def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
@@ -328,10 +350,13 @@ def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
     """
     d = feat - mean
     d *= d
-    vc = np.maximum(var[..., :2], np.float32(options.min_sigma_chroma ** 2))
-    chroma2 = d[..., 0] / vc[..., 0] + d[..., 1] / vc[..., 1]
-    vi = np.maximum(var[..., 2], np.float32(options.min_sigma_intensity ** 2))
+    # the variance floors of the three channels in one (contiguous) pass, then the squared
+    # deviations over them: the same float32 values as per channel, fewer strided passes
+    v = np.maximum(var, _floors(options.min_sigma_chroma, options.min_sigma_intensity))
+    q = np.divide(d, v, out=v)
+    chroma2 = q[..., 0] + q[..., 1]
     chroma_dev = chroma2 > np.float32(options.color_k_sigma ** 2)
+    vi = np.maximum(var[..., 2], np.float32(options.min_sigma_intensity ** 2))
     int_dev = d[..., 2] > vi * np.float32(options.intensity_k_sigma ** 2)
     if options.shadow_min_ratio > 0:
         i, mi = feat[..., 2], mean[..., 2]
@@ -340,11 +365,18 @@ def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
     return chroma_dev | int_dev
 
 
+@lru_cache(maxsize=16)
+def _ellipse(size: int) -> np.ndarray:
+    """The elliptic structuring element of a side (made once per size)."""
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    k.flags.writeable = False
+    return k
+
+
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
     if radius <= 0:
         return mask
-    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-    return cv2.dilate(mask.view(np.uint8), k).view(bool)
+    return cv2.dilate(mask.view(np.uint8), _ellipse(2 * radius + 1)).view(bool)
 
 
 def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
@@ -380,10 +412,12 @@ def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
 
 def _median_along_last(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Median over the last axis of ``v`` whose invalid entries are NaN (``n`` valid each)."""
-    srt = np.sort(v, axis=-1)  # NaN sort last
-    lo = np.clip((n - 1) // 2, 0, None)[..., None]
-    hi = np.clip(n // 2, 0, None)[..., None]
-    return 0.5 * (np.take_along_axis(srt, lo, -1) + np.take_along_axis(srt, hi, -1))[..., 0]
+    srt = np.sort(v, axis=-1).reshape(-1, v.shape[-1])  # NaN sort last
+    n = np.broadcast_to(n, v.shape[:-1]).ravel()
+    rows = np.arange(srt.shape[0])
+    lo = srt[rows, np.maximum((n - 1) // 2, 0)]
+    hi = srt[rows, np.maximum(n // 2, 0)]
+    return (0.5 * (lo + hi)).reshape(v.shape[:-1])
 
 
 def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
@@ -401,18 +435,20 @@ def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
     to ``[1/max_gain, max_gain]``.
     """
     tx, ty = tiles
-    b0, b1, b2 = bg_bgr[..., 0], bg_bgr[..., 1], bg_bgr[..., 2]
-    ok = usable & (b0 > 12) & (b1 > 12) & (b2 > 12) & (b0 < 243) & (b1 < 243) & (b2 < 243)
-    ok &= (x[..., 0] < 254) & (x[..., 1] < 254) & (x[..., 2] < 254)
-    n = int(ok.sum())
+    c = (bg_bgr > 12) & (bg_bgr < 243) & (x < 254)  # all channels at once
+    ok = usable & c[..., 0] & c[..., 1] & c[..., 2]
+    n = int(np.count_nonzero(ok))
     ones = np.ones(3, np.float32)
     if n < min_samples:
         return ones, np.ones((ty, tx, 3), np.float32)
     r = x / np.maximum(bg_bgr, np.float32(1.0))
+    # the global median of the n usable samples: their two middle order statistics
+    lo, hi = (n - 1) // 2, n // 2
+    part = np.partition(r[ok], (lo, hi) if hi > lo else lo, axis=0)
+    g = 0.5 * (part[lo] + part[hi])
+    g = np.clip(g, 1.0 / max_gain, max_gain).astype(np.float32)
     r[~ok] = np.nan
     ly, lx = ok.shape
-    g = _median_along_last(r.reshape(-1, 3).T, np.full(3, n))
-    g = np.clip(g, 1.0 / max_gain, max_gain).astype(np.float32)
     if tx * ty == 1:
         return g, g.reshape(1, 1, 3)
     ky, kx = ly // ty, lx // tx
@@ -465,21 +501,40 @@ def clean_mask(mask: np.ndarray, options: ForegroundOptions) -> np.ndarray:
     """Opening, closing and small-component removal of a bool mask (processing resolution)."""
     m = mask.view(np.uint8)
     if options.open_size > 1:
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (options.open_size,) * 2)
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _ellipse(options.open_size))
     if options.close_size > 1:
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (options.close_size,) * 2)
-        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _ellipse(options.close_size))
     if options.min_blob_fraction > 0 and m.any():
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         if n > 1:
             keep = stats[:, cv2.CC_STAT_AREA] >= options.min_blob_fraction * m.size
             keep[0] = False
-            m = keep[lab].view(np.uint8)
+            if not keep[1:].all():  # else the mask stays as it is
+                m = np.take(keep, lab).view(np.uint8)
     return m.astype(bool, copy=False)
 
 
+@lru_cache(maxsize=8)
+def _area_threshold(f: int) -> int:
+    """The fewest set pixels of an f x f block of a 0/1 uint8 image that OpenCV's
+    ``INTER_AREA`` shrink by f gives a non-zero value (measured once: OpenCV's rounding
+    differs between its shrink paths)."""
+    n = f * f
+    img = np.zeros((f, f * (n + 1)), np.uint8)
+    for c in range(n + 1):
+        blk = np.zeros(n, np.uint8)
+        blk[:c] = 1
+        img[:, c * f:(c + 1) * f] = blk.reshape(f, f)
+    out = cv2.resize(img, (n + 1, 1), interpolation=cv2.INTER_AREA)[0]
+    return int(np.argmax(out > 0)) if (out > 0).any() else n + 1
+
+
 # ------------------------------------------------------------------------------------- stage
+#: :meth:`Foreground.box_hint` computes at the processing size for up to this many boxes
+#: (2^n - 1 inclusion-exclusion terms); more go through an input-sized image
+_BOX_HINT_MAX = 4
+
+
 class Foreground:
     """Colour + depth background subtraction with a slowly adapting, self-completing model."""
 
@@ -499,6 +554,8 @@ class Foreground:
         lx = max(tx, (self.pw // step) // tx * tx)
         self._lat_y = ((np.arange(ly) + 0.5) * self.ph / ly).astype(np.intp)
         self._lat_x = ((np.arange(lx) + 0.5) * self.pw / lx).astype(np.intp)
+        # the lattice's flat pixel indexes, (ly, lx): np.take on them is cheaper than np.ix_
+        self._lat = self._lat_y[:, None] * self.pw + self._lat_x[None, :]
         self.relearn()
 
     # ------------------------------------------------------------------ state
@@ -599,11 +656,12 @@ class Foreground:
                 z = d[::f, ::f]  # what INTER_NEAREST picks at an integer factor, without a copy
             else:
                 z = cv2.resize(d, size, interpolation=cv2.INTER_NEAREST)
-            z = np.where(z > 0, z, np.nan).astype(np.float32)  # NaN, inf-safe below
-            finite = np.isfinite(z)
-            z[~finite] = np.nan
-            if finite.mean() < o.min_depth_fraction:  # depth dropped out: colour decides
-                z = None
+            z = np.array(z, dtype=np.float32)  # contiguous, owned
+            # measured: positive and finite (NaN fails both comparisons)
+            ok = (z > 0) & (z < np.float32(np.inf))
+            np.copyto(z, np.float32(np.nan), where=~ok)
+            if np.count_nonzero(ok) < o.min_depth_fraction * ok.size:  # depth dropped out:
+                z = None  # colour decides
         return PreparedInput(x=x, z=z, size=(W, H), ms=(time.perf_counter() - t0) * 1e3)
 
     def process(self, color_bgr: np.ndarray, depth_m: np.ndarray | None,
@@ -621,6 +679,51 @@ class Foreground:
         hint = self._hint(person_hint)
         return self.learn(self.decide(prepared, hint), hint)
 
+    def box_hint(self, boxes) -> np.ndarray:
+        """A person hint made of boxes, at :attr:`processing_size`: ``boxes`` are
+        ``(x0, y0, x1, y1)`` integer pixel bounds at the input resolution (end exclusive).
+
+        The same mask as filling the boxes in an input-sized bool image and passing that as
+        ``person_hint`` (which :meth:`process` shrinks with ``INTER_AREA``: a processing pixel
+        is hinted when its block is more than half covered), computed from the boxes' overlap
+        with each block (inclusion-exclusion over the boxes) instead of from an input-sized
+        image, when the input is a whole multiple of the processing size and there are at
+        most ``_BOX_HINT_MAX`` boxes; otherwise through the input-sized image."""
+        H, W = self.height, self.width
+        f = W // self.pw
+        boxes = [tuple(int(v) for v in b) for b in boxes]
+        boxes = [(max(0, x0), max(0, y0), min(W, x1), min(H, y1)) for x0, y0, x1, y1 in boxes]
+        boxes = [b for b in boxes if b[2] > b[0] and b[3] > b[1]]
+        if f < 1 or f * self.pw != W or f * self.ph != H or len(boxes) > _BOX_HINT_MAX:
+            full = np.zeros((H, W), bool)
+            for x0, y0, x1, y1 in boxes:
+                full[y0:y1, x0:x1] = True
+            return self._hint(full)
+        if not boxes:
+            return np.zeros((self.ph, self.pw), bool)
+        # every non-empty intersection of the boxes, with its inclusion-exclusion sign
+        terms, signs = [], []
+        n = len(boxes)
+        for sub in range(1, 1 << n):
+            x0, y0, x1, y1 = 0, 0, W, H
+            for k in range(n):
+                if sub >> k & 1:
+                    b = boxes[k]
+                    x0, y0, x1, y1 = max(x0, b[0]), max(y0, b[1]), min(x1, b[2]), min(y1, b[3])
+            if x1 > x0 and y1 > y0:
+                terms.append((x0, y0, x1, y1))
+                signs.append(1 if bin(sub).count("1") % 2 else -1)
+        t = np.array(terms, np.int64)
+        lo = np.arange(max(self.ph, self.pw), dtype=np.int64) * f
+        # covered rows of each block row and columns of each block column, per term
+        rows = np.clip(np.minimum(lo[None, :self.ph] + f, t[:, 3:4])
+                       - np.maximum(lo[None, :self.ph], t[:, 1:2]), 0, None)
+        cols = np.clip(np.minimum(lo[None, :self.pw] + f, t[:, 2:3])
+                       - np.maximum(lo[None, :self.pw], t[:, 0:1]), 0, None)
+        # covered pixels a block (float64 products: BLAS, exact for these small integers)
+        count = (rows * np.array(signs, np.float64)[:, None]).T @ cols.astype(np.float64)
+        return count >= _area_threshold(f)
+
     def _hint(self, person_hint: np.ndarray | None) -> np.ndarray | None:
         """The hint at the processing size."""
         if person_hint is None:
@@ -630,7 +733,7 @@ class Foreground:
         if ph.shape == (self.ph, self.pw):  # already at the processing size
             return ph.astype(bool)
         if ph.shape == (H, W):
-            hu = ph.astype(np.uint8)
+            hu = ph.view(np.uint8) if ph.dtype == bool else ph.astype(np.uint8)  # no copy
             if (self.pw, self.ph) == (W, H):
                 return hu > 0
             return cv2.resize(hu, (self.pw, self.ph), interpolation=cv2.INTER_AREA) > 0
@@ -687,11 +790,12 @@ class Foreground:
         color_vote = color_seen = None
         if use_color:
             if o.normalize_illumination and self._c_model.any():
-                ix = np.ix_(self._lat_y, self._lat_x)
-                usable = (self._c_model & ~self._exclude)[ix]
+                lat = self._lat
+                usable = (np.take(self._c_model, lat) & ~np.take(self._exclude, lat))
                 self._gains, tg = estimate_gain_field(
-                    x[ix], self._bgr_mean[ix], usable, o.gain_tiles, o.gain_min_samples,
-                    o.gain_min_tile_samples, o.max_gain)
+                    np.take(x.reshape(-1, 3), lat, axis=0),
+                    np.take(self._bgr_mean.reshape(-1, 3), lat, axis=0), usable, o.gain_tiles,
+                    o.gain_min_samples, o.gain_min_tile_samples, o.max_gain)
                 self._gain_tiles = tg
                 clipped = x >= np.float32(o.saturation_level)
                 if tg.shape[0] * tg.shape[1] == 1:
@@ -810,7 +914,8 @@ class Foreground:
         size = (self.width, self.height)
         if smooth:
             u = cv2.resize(m.view(np.uint8) * np.uint8(255), size, interpolation=cv2.INTER_LINEAR)
-            return u > 127
+            # u > 127 as 0/1 bytes, in one (threaded) OpenCV pass
+            return cv2.threshold(u, 127, 1, cv2.THRESH_BINARY)[1].view(bool)
         return cv2.resize(m.view(np.uint8), size, interpolation=cv2.INTER_NEAREST).view(bool)
 
     def _depth_background(self) -> np.ndarray:

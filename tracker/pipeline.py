@@ -486,13 +486,13 @@ class Tracker:
         return float(prev @ self._thumb) < self.options.cut_correlation
 
     def _person_hint(self) -> np.ndarray | None:
-        """Boxes of the tracked targets (full resolution), so that a person present from the
-        start is not learned into the background."""
+        """Boxes of the tracked targets, so that a person present from the start is not
+        learned into the background: a bool mask at the foreground's processing size."""
         if not self.head.active:
             return None
-        hint = np.zeros((self.H, self.W), bool)
         inv = 1.0 / self.scale
         boxes = [self.head.box()] + [h.box() for h in self.hands.values() if h.active]
+        bounds = []
         for i, b in enumerate(boxes):
             if b is None:
                 continue
@@ -502,9 +502,11 @@ class Tracker:
                 y0, y1 = y - 0.5 * h, self.H
             else:
                 x0, x1, y0, y1 = x - 0.5 * w, x + 1.5 * w, y - 0.5 * h, y + 1.5 * h
-            hint[int(max(0, y0)):int(max(0, min(self.H, y1))),
-                 int(max(0, x0)):int(max(0, min(self.W, x1)))] = True
-        return hint
+            bounds.append((int(max(0, x0)), int(max(0, y0)), int(max(0, min(self.W, x1))),
+                           int(max(0, min(self.H, y1)))))
+        # at the foreground's processing size: the same mask as these boxes filled in a
+        # full-size image and shrunk, without making (and shrinking) the full-size image
+        return self.foreground.box_hint(bounds)
 
     def _track_head(self, bins, depth_w, fg_w, col=None) -> None:
         o = self.options

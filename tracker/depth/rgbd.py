@@ -29,13 +29,13 @@ class RGBDOptions:
 def depth_units_to_m(depth: np.ndarray, depth_scale: float, min_depth_m: float = 0.0,
                      max_depth_m: float = float("inf")) -> np.ndarray:
     """uint16 depth in units of ``depth_scale`` -> float32 metres; 0 and out-of-range -> NaN."""
-    z = depth.astype(np.float32) * np.float32(depth_scale)
+    z = np.multiply(depth, np.float32(depth_scale), dtype=np.float32)  # = astype, then times
     bad = depth == 0
     if min_depth_m > 0:
         bad |= z < min_depth_m
     if np.isfinite(max_depth_m):
         bad |= z > max_depth_m
-    z[bad] = np.nan
+    np.copyto(z, np.float32(np.nan), where=bad)
     return z
 
 
@@ -58,6 +58,11 @@ class RGBDDepth:
         self._lut = depth_lut(float(calibration.depth_scale), self.options.min_depth_m,
                               self.options.max_depth_m)
         self._lut.flags.writeable = False
+        # without range limits the direct conversion (one multiply, holes to NaN) is cheaper
+        # than the table look-up (measured 0.75x at 640x480); with them the table saves the
+        # two range tests
+        o = self.options
+        self._ranged = o.min_depth_m > 0 or bool(np.isfinite(o.max_depth_m))
 
     def process(self, frame: Frame) -> DepthResult:
         t0 = time.perf_counter()
@@ -69,9 +74,9 @@ class RGBDDepth:
             return DepthResult(depth_m=np.full((h, w), np.nan, np.float32),
                                message=f"depth image {frame.depth.shape} does not match the "
                                        f"colour image {w}x{h}")
-        if frame.depth.dtype == np.uint16:
+        if frame.depth.dtype == np.uint16 and self._ranged:
             z = np.take(self._lut, frame.depth)
-        else:  # another integer type (a hand-made frame): convert directly
+        else:  # no range limits, or another integer type (a hand-made frame): directly
             z = depth_units_to_m(frame.depth, float(self.calibration.depth_scale),
                                  self.options.min_depth_m, self.options.max_depth_m)
         return DepthResult(depth_m=z, timings_ms={"depth": (time.perf_counter() - t0) * 1e3})

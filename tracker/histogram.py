@@ -107,7 +107,7 @@ def bin_image(bgr: np.ndarray, options: HistogramOptions,
     ``index`` (from :func:`colour_index` with ``options.lut_bits``) saves recomputing it."""
     lut = _lut(options)
     idx = colour_index(bgr, options.lut_bits) if index is None else index
-    out = lut[idx]
+    out = np.take(lut, idx)  # = lut[idx], about 3x cheaper for a whole image
     if mask is not None:
         out = np.where(mask, out, np.uint8(options.void))
     return out

@@ -41,6 +41,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from .calib import Calibration
@@ -148,8 +149,13 @@ class BodyOptions:
     shoulder_band_up_h: float = 0.0  # ... and above it
     shoulder_midline: bool = True  # the shoulders centred on the silhouette, not the face
     shoulder_mid_h: float = 0.05  # the trunk's midline at most this from the head's column
+    # a trunk whose silhouette is at least this share of the frontal breadth is not turned:
+    # the head's column then lies head_inside_m inside each shoulder
+    frontal_width: float = 0.7
+    head_inside_m: float = 0.02
     torso_on_midline: bool = True  # the torso point on that midline too
     silhouette_front_m: float = 0.5  # no foreground yet: the person within this in front
+    silhouette_gap_m: float = 0.03  # gaps up to this wide in a row of the person are closed
     shoulder_edge_quantile: float = 0.75  # of the rows' outer edges
     min_shoulder_half: float = 0.3  # of the proportions' half width (a side view)
     silhouette_rows_h: float = 0.08  # search the shoulder line this far around the prior
@@ -158,6 +164,13 @@ class BodyOptions:
     elbow_candidates: int = 24
     out_of_reach: float = 1.05  # a hand beyond this x the arm's length is not trusted (0: off)
     elbow_sphere_candidates: int = 96
+    # a hand's depth beyond hand_reach_clamp x the arm from its shoulder (well past the
+    # shoulder's and the arm's own errors: a stretched arm measured 1.05-1.1 x), on a ray that
+    # passes within that reach, is not the hand's (the wall behind it, a hole's edge): the
+    # hand goes on its ray within the reach, hand_forward_m in front of the shoulder as far
+    # as the ray allows (as with one camera; 0: off)
+    hand_reach_clamp: float = 1.3
+    hand_reach_confidence: float = 0.5
     elbow_bone_samples: int = 6
     arm_radius_m: float = 0.045  # an arm's surface lies this much nearer than its axis
     arm_depth_tol_m: float = 0.08
@@ -244,6 +257,9 @@ class BodyOptions:
                      "head_rows_quantile"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"BodyOptions.{name} lies in [0, 1]")
+        if self.hand_reach_clamp < 0 or not 0 < self.hand_reach_confidence <= 1:
+            raise ValueError("BodyOptions: hand_reach_clamp >= 0, hand_reach_confidence in "
+                             "(0, 1]")
         if self.out_of_reach < 0 or not 0 <= self.min_shoulder_half <= 1:
             raise ValueError("BodyOptions: out_of_reach >= 0, min_shoulder_half in [0, 1]")
         if self.elbow_prior_weight < 0 or self.elbow_smooth_weight < 0 \
@@ -778,24 +794,36 @@ class BodyModel:
                 layer = images.foreground[r0:r1] & ~(zz > z + o.silhouette_band_m)
             else:
                 layer = (zz <= z + o.silhouette_band_m) & (zz >= z - o.silhouette_front_m)
+        gap = int(o.silhouette_gap_m * self._fx * k / z)
+        if gap >= 1:  # depth holes and speckles on the person do not end the run
+            layer = cv2.morphologyEx(layer.view(np.uint8), cv2.MORPH_CLOSE,
+                                     np.ones((1, 2 * gap + 1), np.uint8)).view(bool)
+        m_per_px = z / (self._fx * k)
         left_end, right_end = run_extent(layer, int(round(u0)))
         ok = right_end - left_end > 2
         if not ok.any():
             return None
-        m_per_px = z / (self._fx * k)
         q = o.shoulder_edge_quantile
         out_max = half + o.deltoid_m
         # the image's right (larger u) is the person's left; edges exclusive: the last person
         # pixel is one inside
-        re = min(_rank((right_end[ok] - 1 - u0).astype(float), q) * m_per_px, out_max)
-        le = min(_rank((u0 - left_end[ok] - 1).astype(float), q) * m_per_px, out_max)
+        re_seen = _rank((right_end[ok] - 1 - u0).astype(float), q) * m_per_px
+        le_seen = _rank((u0 - left_end[ok] - 1).astype(float), q) * m_per_px
+        re, le = min(re_seen, out_max), min(le_seen, out_max)
         mid = 0.0
         if o.shoulder_midline:
             lim = o.shoulder_mid_h * H
             mid = min(max(0.5 * (re - le), -lim), lim)
         lo = o.min_shoulder_half * half
-        return mid, {"left": min(max(re - mid - o.deltoid_m, lo), half),
-                     "right": min(max(le + mid - o.deltoid_m, lo), half)}
+        hl = min(max(re - mid - o.deltoid_m, lo), half)
+        hr = min(max(le + mid - o.deltoid_m, lo), half)
+        if re_seen + le_seen >= o.frontal_width * 2 * out_max:
+            # a trunk seen broad (not turned) has the neck between the shoulders: the head's
+            # column at least head_inside_m inside each (in profile the face the head tracker
+            # follows is ahead of both shoulders, and this does not hold)
+            a, b = o.head_inside_m - hl, hr - o.head_inside_m
+            mid = min(max(mid, a), b) if a <= b else 0.5 * (a + b)
+        return mid, {"left": hl, "right": hr}
 
     # ------------------------------------------------------------------ elbows
     def _image_support(self, pts: np.ndarray, images: BodyImages,
@@ -1017,10 +1045,22 @@ class BodyModel:
                 z_hand = z_surf + o.hand_behind_m
                 hc = part.confidence
             hand = self._point(part.uv, z_hand)
-            out[f"{side}_hand"] = (part.uv, hand, hc)
             reach = _norm3(hand - sh)
+            clamped = False
+            limit = o.hand_reach_clamp * (upper + fore)
+            if part.depth is not None and limit > 0 and reach > limit:
+                # measured beyond the arm's reach but seen where an arm can be: the depth is
+                # something else's (the wall behind, a depth hole's edge), not the hand's; the
+                # hand is put on its ray within the reach, as without depth (in front of its
+                # shoulder, nearest to that)
+                z_in = self._reach_depth(part.uv, sh, limit, float(sh[2]) - o.hand_forward_m)
+                inside = self._point(part.uv, z_in)
+                if _norm3(inside - sh) <= limit * (1 + 1e-6):
+                    hand, reach, clamped = inside, _norm3(inside - sh), True
+                    hc *= o.hand_reach_confidence
+            out[f"{side}_hand"] = (part.uv, hand, hc)
             # a reach beyond the longest arm allowed is a wrong hand, not a long arm
-            if not mono and part.depth is not None \
+            if not mono and part.depth is not None and not clamped \
                     and reach <= o.arm_max_growth * (o.upper_arm_h + o.forearm_h) * o.stature_m:
                 self._reach[side].append(reach)
                 self._k = None

@@ -882,13 +882,16 @@ class BodyModel:
             return plan
         return self._elbow_finish(side, plan, self._image_support(plan[1], images, trunk))
 
-    def _elbow_plan(self, sh, hand, upper, fore, pref, images):
+    def _elbow_plan(self, sh, hand, upper, fore, pref, images, trusted=True):
         """The elbow when no image is to be consulted (an array), else the candidates to score:
-        ``(candidates (n, 3), their arm points (n, k, 3), prior (n,), scale, fallback)``."""
+        ``(candidates (n, 3), their arm points (n, k, 3), prior (n,), scale, fallback)``.
+        ``trusted=False``: the hand's place is a guess (its depth was refused), the elbow is
+        sought as for a hand out of reach."""
         o = self.options
         use_img = images is not None and images.usable and o.elbow_images
         reach = _norm3(hand - sh)
-        if use_img and o.out_of_reach > 0 and reach > o.out_of_reach * (upper + fore):
+        if use_img and (not trusted or o.out_of_reach > 0
+                        and reach > o.out_of_reach * (upper + fore)):
             return self._elbow_free_plan(sh, upper, pref, hand)
         c, r, e1, e2, straight = elbow_circle(sh, hand, upper, fore, pref)
         if straight is not None:
@@ -1066,7 +1069,8 @@ class BodyModel:
                 self._k = None
             sign = 1.0 if side == "left" else -1.0
             pref = np.array([sign * o.elbow_prior[0], o.elbow_prior[1], o.elbow_prior[2]])
-            plans[side] = (self._elbow_plan(sh, hand, upper, fore, pref, images),
+            plans[side] = (self._elbow_plan(sh, hand, upper, fore, pref, images,
+                                            trusted=not clamped),
                            0.5 * min(hc, base_c / 0.6))
         # the elbows: both arms' candidates scored against the image in one pass
         trunk = (None if z_chest is None else

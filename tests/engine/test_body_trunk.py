@@ -142,7 +142,7 @@ def test_hands_in_front_of_the_chest_do_not_set_its_depth():
 def test_a_hand_at_the_walls_depth_is_put_within_the_arms_reach():
     """The hand's 2D point is right but its depth is the wall's, 1 m behind it (a depth hole
     on the hand, its box on the wall): the hand goes on its ray within the arm's reach, not to
-    the wall; the elbow keeps both bone lengths."""
+    the wall; the elbow is found from the image on the upper arm's sphere."""
     cal = _cal()
     J, _ = _skeleton(OPT, {"left": 0.5, "right": 0.0})
     depth, mask = _scene(cal, J)
@@ -158,10 +158,11 @@ def test_a_hand_at_the_walls_depth_is_put_within_the_arms_reach():
     ray = cal.project(hand[None])[0]
     assert np.allclose(ray, lh.uv, atol=1e-6)  # on the hand's own ray
     assert out["left_hand"][2] < lh.confidence  # and trusted less
+    # the hand's place is a guess: the elbow is sought on the upper arm's sphere from the
+    # image (as for a hand out of reach), here where the rendered arm is
     el = np.asarray(out["left_elbow"][1])
-    if np.linalg.norm(hand - sh) < up + fo:
-        assert np.linalg.norm(el - sh) == pytest.approx(up, abs=1e-6)
-        assert np.linalg.norm(el - hand) == pytest.approx(fo, abs=1e-6)
+    assert np.linalg.norm(el - sh) == pytest.approx(up, abs=1e-6)
+    assert np.linalg.norm(el - J["left_elbow"]) < 0.08
     # switched off: the hand is put at the wall
     off = BodyModel(cal, replace(OPT, hand_reach_clamp=0.0)).process(
         head, wall, rh, images=BodyImages(depth, mask, 1.0))

@@ -89,6 +89,26 @@ class HandFinderOptions:
     geodesic_tip: bool = True
     palm_grow: float = 1.5
     palm_top: float = 0.8
+    # a K-means cluster's hand candidate is taken on its main connected skin region, whole
+    # (when the count falls to 1 the one cluster holds every region: a hand and specks of
+    # skin colour between the legs, and its far end was a speck)
+    region_candidates: bool = True
+    # a skin region holding both tracked hands (within two_hand_gate hand half-sides of its
+    # bounding box) gives a hand point at each of its arm's ends away from the shoulders
+    # (arm_ends) instead of one far end
+    two_hand_ends: bool = True
+    two_hand_gate: float = 1.0
+    two_hand_branch: float = 0.5  # a hand's own branch, in hand lengths (arm_ends)
+    # ...and without two such ends no hand point at all (the hands are over each other)
+    two_hand_blind: bool = True
+    # which arm a hand is on, from its bare forearm (arm_side): the elbow is put arm_reach
+    # hand lengths (tip_length boxes) from the hand along the forearm seen 1-2 hand lengths
+    # from it (half a hand plus the forearm: ~35 cm; a hand length is 1.2 boxes of 0.9 face
+    # widths: 16 cm with a 15 cm face, 13 cm with the studio's 12.4 cm Haar faces); it is on the person's left when more than arm_margin hand half-sides right
+    # of the face's centre in the image (elbows rarely cross the body's midline; hands do)
+    arm_sides: bool = True
+    arm_reach: float = 2.5
+    arm_margin: float = 0.5
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -129,6 +149,10 @@ class HandFinderOptions:
                              "behind_m > 0")
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
+        if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \
+                or self.arm_margin < 0:
+            raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
+                             ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
                 or self.template_gap_m <= 0 or self.template_clear < 0 \
                 or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0:
@@ -366,12 +390,23 @@ class HandFinder:
         clusters = reducing_kmeans(pts, self.skin.k_max, rng, min_size=max(2, min_size // step),
                                    merge_factor=self.skin.merge_factor,
                                    iters=self.skin.kmeans_iters, regions=reg)
-        return [HandCandidate(self._tip(c.points, c.centre, hand_half, shoulders), c)
-                for c in clusters[:2]]
+        if not self.options.region_candidates:
+            return [HandCandidate(self._tip(c.points, c.centre, hand_half, shoulders), c)
+                    for c in clusters[:2]]
+        length = self.options.tip_length * 2 * hand_half
+        two = ((lambda p: arm_ends(p, length, shoulders,
+                                   min_branch=self.options.two_hand_branch))
+               if self.options.two_hand_ends else None)
+        return region_candidates(clusters, comp, min_size, 2,
+                                 lambda p, c: self._tip(p, c, hand_half, shoulders), two)
 
     def tips(self, m: np.ndarray, hand_half: float,
-             shoulders: dict[str, tuple[float, float]]) -> list[tuple[float, float]]:
-        """One hand point per connected skin region big enough to be a hand."""
+             shoulders: dict[str, tuple[float, float]],
+             hands: list[tuple[float, float]] = ()) -> list[tuple[float, float]]:
+        """One hand point per connected skin region big enough to be a hand; two for a
+        region that holds both tracked ``hands`` (their predicted points) and has two arm's
+        ends away from the shoulders (:func:`arm_ends`: crossed bare forearms are one X of
+        skin, and its one far end was the crossing)."""
         import cv2
 
         area = (2 * hand_half) ** 2
@@ -390,6 +425,19 @@ class HandFinder:
                 continue
             yy, xx = np.nonzero(lab[y:y + h, x:x + w] == i)
             pts = np.stack([xx + x, yy + y], axis=1).astype(np.float64)
+            g = self.options.two_hand_gate * hand_half
+            if self.options.two_hand_ends and len(hands) >= 2 and shoulders and sum(
+                    x - g <= hx <= x + w + g and y - g <= hy <= y + h + g
+                    for hx, hy in hands) >= 2:
+                ends = arm_ends(pts, length, shoulders,
+                                min_branch=self.options.two_hand_branch)
+                if len(ends) >= 2:
+                    out.extend(ends)
+                    continue
+                if self.options.two_hand_blind:
+                    # both hands in one region without two arm's ends (hands over each
+                    # other): its one far end is neither hand; they coast on their motion
+                    continue
             out.append(self._tip(pts, c, hand_half, shoulders))
         return out
 
@@ -403,6 +451,15 @@ class HandFinder:
         if p is None or math.hypot(p[0] - centre[0], p[1] - centre[1]) > o.palm_max_shift * half:
             return None  # the thickest skin near the box is not this hand's palm (a blob beside)
         return p
+
+    def arm_side(self, point: tuple[float, float], hand_half: float, midline_x: float) -> int:
+        """+1: the hand at ``point`` is on the person's left arm, -1: the right, 0: unknown
+        (:func:`arm_side` on the last skin mask; no bare forearm, no evidence)."""
+        if not self.options.arm_sides or self.last_mask is None:
+            return 0
+        length = self.options.tip_length * 2 * hand_half
+        return arm_side(self.last_mask, point, length, midline_x,
+                        self.options.arm_reach * length, self.options.arm_margin * hand_half)
 
     def _tip(self, points: np.ndarray, centre: tuple[float, float], hand_half: float,
              shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
@@ -528,6 +585,154 @@ def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
     ys, xs = ys[near], xs[near]
     w = dist[ys, xs]
     return (float(x0 + np.sum(xs * w) / w.sum()), float(y0 + np.sum(ys * w) / w.sum()))
+
+
+def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float, float]],
+             max_ends: int = 6, min_branch: float = 0.5,
+             attach: float = 1.5) -> list[tuple[float, float]]:
+    """The two hands of a skin region made of both bare arms ((M, 2) integer ``points``),
+    or ``[]``.
+
+    The region's ends are found by farthest-point sampling of the path length inside it
+    (:func:`geodesic_from`) from its point nearest a shoulder: each next end is the point
+    farthest from all ends so far, while that is at least ``length`` (a hand length). The
+    region holds both arms when it has an end within ``attach * length`` of each shoulder
+    (a shoulder's estimate is a few cm off; bare upper arms end there): then the hands are
+    the two other ends with the longest own branches (how far along the region an end is from
+    where its path parts from the others', the tree's Gromov product), each at least
+    ``min_branch * length`` (an elbow's corner is a short bump of an X; a hand beyond the
+    crossing 0.7-1.3 hand lengths measured on synthetic ones), each with its hand point: the
+    centroid of the region within ``length`` of the end along the region. A single arm, or
+    forearms without their upper arms (short sleeves), are no pair: ``[]`` (an elbow's corner
+    of an arm folded to the chin has as long a branch as a crossed hand)."""
+    if len(points) < 3 or len(shoulders) < 2:
+        return []
+    sh = np.asarray(list(shoulders.values()), float)
+    d_all = np.hypot(points[:, None, 0] - sh[None, :, 0], points[:, None, 1] - sh[None, :, 1])
+    d_sh = d_all.min(axis=1)
+    root = int(np.argmin(d_sh))
+    g = geodesic_from(points, root)
+    if g is None:
+        return []
+    dist = np.where(np.isnan(g), -1.0, g)
+    ends, caps = [root], [g]
+    while len(ends) < max_ends:
+        j = int(np.argmax(dist))
+        if dist[j] < length:
+            break
+        gj = geodesic_from(points, j)
+        if gj is None:
+            break
+        ends.append(j)
+        caps.append(gj)
+        dist = np.fmin(dist, np.where(np.isnan(gj), np.inf, gj))
+    attached = [k for k in range(len(ends)) if d_sh[ends[k]] < attach * length]
+    if len({int(np.argmin(d_all[ends[k]])) for k in attached}) < 2:
+        return []  # not both arms up to their shoulders
+    D = np.array([[caps[i][ends[j]] for j in range(len(ends))] for i in range(len(ends))])
+    D = np.where(np.isnan(D), np.inf, D)
+
+    def branch(k: int) -> float:
+        others = [j for j in range(1, len(ends)) if j != k]
+        b = [(D[k, 0] + D[k, j] - D[j, 0]) / 2 for j in others]
+        return float(min(b)) if b else float(D[k, 0])
+
+    free = [(branch(k), k) for k in range(1, len(ends)) if k not in attached]
+    hands = [k for b, k in sorted(free, reverse=True)[:2] if b >= min_branch * length]
+    if len(hands) < 2:
+        return []
+    out = []
+    for k in hands:
+        cap = caps[k] <= length
+        p = points[cap].mean(axis=0)
+        out.append((float(p[0]), float(p[1])))
+    return out
+
+
+def arm_side(mask: np.ndarray, point: tuple[float, float], length: float, midline_x: float,
+             reach: float, margin: float) -> int:
+    """Which arm the hand at ``point`` (working pixels) is on, from its bare forearm in the
+    skin ``mask``: +1 the person's left (its elbow is on the image's right of ``midline_x``
+    by more than ``margin``), -1 the right, 0 unknown.
+
+    The hand's skin region is followed from the point (:func:`geodesic_from`); the forearm
+    is its part 1-2 hand ``length``s along the region from the hand, and the elbow is put
+    ``reach`` from the hand in the forearm's direction. Hands cross the body's midline (arms
+    crossed, signing); elbows hardly do, so this names a crossed hand where its image side
+    does not. Unknown without a forearm of skin (long sleeves) or with the point off skin."""
+    import cv2
+
+    H, W = mask.shape
+    r = int(math.ceil(2.5 * length))
+    px, py = int(round(point[0])), int(round(point[1]))
+    x0, x1, y0, y1 = max(0, px - r), min(W, px + r + 1), max(0, py - r), min(H, py + r + 1)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return 0
+    crop = np.ascontiguousarray(mask[y0:y1, x0:x1]).view(np.uint8)
+    n, lab = cv2.connectedComponents(crop, connectivity=8)
+    if n < 2:
+        return 0
+    ys, xs = np.nonzero(lab)
+    d = np.hypot(xs + x0 - point[0], ys + y0 - point[1])
+    k = int(np.argmin(d))
+    if d[k] > length / 2:
+        return 0  # the hand's point is not on skin
+    sel = lab[ys, xs] == lab[ys[k], xs[k]]
+    pts = np.stack([xs[sel] + x0, ys[sel] + y0], axis=1)
+    root = int(np.argmin(np.hypot(pts[:, 0] - point[0], pts[:, 1] - point[1])))
+    g = geodesic_from(pts, root)
+    if g is None:
+        return 0
+    with np.errstate(invalid="ignore"):
+        fore = (g >= length) & (g <= 2 * length)
+    if np.count_nonzero(fore) < length:  # less than a one-pixel line of a hand's length
+        return 0
+    f = pts[fore].mean(axis=0) - np.asarray(point, float)
+    nf = float(np.hypot(f[0], f[1]))
+    if nf < length / 2:
+        return 0
+    ex = point[0] + f[0] / nf * reach
+    return 1 if ex > midline_x + margin else -1 if ex < midline_x - margin else 0
+
+
+def region_candidates(clusters: list[Cluster], labels: np.ndarray, min_size: int, n: int,
+                      tip, two=None) -> list[HandCandidate]:
+    """Up to ``n`` hand candidates, one per connected skin region, from K-means ``clusters``
+    (largest first; their points are pixels of the label image ``labels``).
+
+    Each cluster stands for the connected region (``labels``, the label image) most of its
+    points lie in; the candidate is ``tip(region_points, region_centroid)`` of that region's
+    full pixel set, so that stray specks a cluster took along (at K = 1 the cluster holds every
+    region) neither move its centre nor become its far end. Regions under ``min_size`` pixels
+    are no hand; a region is taken once. ``two(region_points)``, if given, may find two hands
+    in one region (:func:`arm_ends`: crossed bare arms): each is then a candidate."""
+    out: list[HandCandidate] = []
+    seen: set[int] = set()
+    for c in clusters:
+        if len(out) >= n:
+            break
+        q = c.points.astype(np.intp)
+        regs = labels[q[:, 1], q[:, 0]]
+        regs = regs[regs > 0]
+        if regs.size == 0:
+            continue
+        r = int(np.bincount(regs).argmax())
+        if r in seen:
+            continue
+        seen.add(r)
+        ys, xs = np.nonzero(labels == r)
+        if len(xs) < min_size:
+            continue
+        p = np.stack([xs, ys], axis=1).astype(np.float64)
+        centre = p.mean(axis=0)
+        radius = float(np.sqrt(np.mean(np.sum((p - centre) ** 2, axis=1))))
+        cl = Cluster((float(centre[0]), float(centre[1])), len(p), radius, p)
+        pair = two(p) if two is not None else []
+        if len(pair) >= 2:
+            out.extend(HandCandidate(e, cl) for e in pair[:max(1, n - len(out))])
+        else:
+            out.append(HandCandidate(tip(p, cl.centre), cl))
+    return out
 
 
 def assign_candidates(cands: list[tuple[float, float]], head_x: float,

@@ -451,7 +451,9 @@ class Tracker:
                                          self.head.state.depth,
                                          [tuple(h.state.estimate[:2])
                                           for h in self.hands.values() if h.active])
-            tips = self.finder.tips(skin, self._hand_half(), self._shoulders())
+            tips = self.finder.tips(skin, self._hand_half(), self._shoulders(),
+                                    [tuple(h.state.estimate[:2] + h.state.estimate[4:6])
+                                     for h in self.hands.values() if h.active])
         tm["skin"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if self.head.active:
@@ -983,6 +985,8 @@ class Tracker:
             return
         margin = self._hand_half()
         crossed = lh.state.estimate[0] + margin < rh.state.estimate[0]
+        if crossed and self._arms_agree(lh, rh) > 0:
+            crossed = False  # the forearms lead to their own elbows: crossed for real
         self._crossed = self._crossed + 1 if crossed else 0
         if lh.state.estimate[0] - margin > rh.state.estimate[0]:
             self._pair_seen = True
@@ -1002,6 +1006,20 @@ class Tracker:
                            "right_hand": self._notip["left_hand"]}
             self._crossed = 0
 
+    def _arms_agree(self, *trackers) -> int:
+        """How many more of the given hand trackers' bare forearms lead to their own side's
+        elbow than to the other's (HandFinder.arm_side; 0 without forearms to see)."""
+        hb = self._face_box()
+        if hb is None:
+            return 0
+        half, mid = self._hand_half(), hb[0] + hb[2] / 2
+        score = 0
+        for t in trackers:
+            if t.active:
+                side = self.finder.arm_side(tuple(t.state.estimate[:2]), half, mid)
+                score += side if t.side == "left" else -side
+        return score
+
     def _find_hands(self, small, skin, fg_w, index) -> None:
         missing = [h for h in HANDS if not self.hands[h].active]
         if not missing or self.skin is None:
@@ -1020,9 +1038,11 @@ class Tracker:
         assign = assign_candidates([c.centre for c in cands], hcx, missing,
                                    {h: self._last_hand[h] for h in missing}, taken,
                                    min_sep=2.0 * half)
-        if len(missing) == 1 and not assign:
+        if len(missing) == 1 and not assign \
+                and self._arms_agree(self.hands[HANDS[1 - HANDS.index(missing[0])]]) <= 0:
             # the one hand tracked may carry the wrong name: the free candidate on the other
-            # side of it is the missing hand's only if names are swapped (position constraint)
+            # side of it is the missing hand's only if names are swapped (position constraint;
+            # not when the tracked hand's forearm leads to its own side's elbow)
             have = HANDS[1 - HANDS.index(missing[0])]
             tx = self.hands[have].state.estimate[0]
             for j, c in enumerate(cands):

@@ -416,6 +416,38 @@ def tracker_ab(scenarios: Sequence[str], seed: int, cache: str | None,
     return rows
 
 
+def speed_ab(cache: str | None, frames: int = 300, scenario: str = "calm", seed: int = 7,
+             variants: Sequence[tuple[str, dict]] = EDGE_VARIANTS[:2]) -> list[dict]:
+    """The whole stereo tracker (default configuration) with each depth variant, interleaved
+    frame by frame in one process (so that other jobs' load hits them alike): wall and CPU ms
+    per frame, and the depth stage's ms."""
+    from ..commands.bench import render
+    from ..pipeline import Tracker, TrackerOptions
+
+    cal, fs, _, _, _ = render(scenario, "stereo", frames, seed=seed, cache=cache)
+    trs = [Tracker(cal, replace(TrackerOptions(), stereo=replace(StereoOptions(), **kw)), seed=0)
+           for _, kw in variants]
+    for tr in trs:  # warm-up
+        for f in fs[:10]:
+            tr.process(f)
+    trs = [Tracker(cal, replace(TrackerOptions(), stereo=replace(StereoOptions(), **kw)), seed=0)
+           for _, kw in variants]
+    wall: list[list[float]] = [[] for _ in trs]
+    cpu: list[list[float]] = [[] for _ in trs]
+    depth: list[list[float]] = [[] for _ in trs]
+    for f in fs:
+        for k, tr in enumerate(trs):
+            c0, t0 = time.process_time(), time.perf_counter()
+            r = tr.process(f)
+            wall[k].append((time.perf_counter() - t0) * 1e3)
+            cpu[k].append((time.process_time() - c0) * 1e3)
+            depth[k].append(float(r.timings_ms.get("depth", float("nan"))))
+    return [{"variant": label, "wall_ms": float(np.mean(wall[k])),
+             "cpu_ms": float(np.mean(cpu[k])), "depth_ms": float(np.nanmean(depth[k])),
+             "depth_median_ms": float(np.nanmedian(depth[k]))}
+            for k, (label, _) in enumerate(variants)]
+
+
 def format_ab(rows: Sequence[dict]) -> str:
     def pct(v):
         return "-" if v is None or v.get("accuracy") is None else f"{100 * v['accuracy']:.1f}"
@@ -477,6 +509,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--tracker", nargs="+", metavar="SCENARIO",
                    help="track these stereo scenarios with and without the edge check")
     p.add_argument("--cache", help="rendering cache folder for --tracker (as bodydesk bench)")
+    p.add_argument("--speed-ab", action="store_true",
+                   help="the stereo tracker's ms per frame with and without the edge check, "
+                        "interleaved in one process (studio calm)")
     p.add_argument("--repeats", type=int, default=30)
     a = p.parse_args(argv)
     print(f"CPU: {cpu_description()}; OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads")
@@ -484,11 +519,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(format_studio(studio_accuracy()))
     if a.edges:
         print(format_edges(studio_edges(seed=a.seed) + middlebury_edges()))
+    if a.speed_ab:
+        rows = speed_ab(a.cache, seed=a.seed)
+        print(f"load average {os.getloadavg()[0]:.1f}")
+        for r in rows:
+            print(f"{r['variant']}: wall {r['wall_ms']:.2f} ms/frame, CPU {r['cpu_ms']:.2f} "
+                  f"ms/frame, depth stage mean {r['depth_ms']:.2f} / median "
+                  f"{r['depth_median_ms']:.2f} ms")
+        print(f"ratio new/old: wall {rows[1]['wall_ms'] / rows[0]['wall_ms']:.3f}, CPU "
+              f"{rows[1]['cpu_ms'] / rows[0]['cpu_ms']:.3f}")
     if a.tracker:
         print(format_ab(tracker_ab(a.tracker, a.seed, a.cache)), flush=True)
     if a.sweep:
         print(format_rows(sweep(repeats=a.repeats)))
-    if not (a.sweep or a.studio or a.edges or a.tracker):
+    if not (a.sweep or a.studio or a.edges or a.tracker or a.speed_ab):
         ms = bench_stereo(repeats=a.repeats)
         print("stereo depth at 640x480, median ms: "
               + ", ".join(f"{k} {v:.2f}" for k, v in ms.items()))

@@ -98,7 +98,8 @@ class HandFinderOptions:
     # (arm_ends) instead of one far end
     two_hand_ends: bool = True
     two_hand_gate: float = 1.0
-    two_hand_branch: float = 0.5  # a hand's own branch, in hand lengths (arm_ends)
+    two_hand_branch: float = 0.7  # a hand's own branch, in hand lengths (arm_ends)
+    two_hand_shoulders: bool = False  # ...and only both arms bare up to the shoulders
     # ...and without two such ends no hand point at all (the hands are over each other)
     two_hand_blind: bool = True
     # which arm a hand is on, from its bare forearm (arm_side): the elbow is put arm_reach
@@ -395,7 +396,8 @@ class HandFinder:
                     for c in clusters[:2]]
         length = self.options.tip_length * 2 * hand_half
         two = ((lambda p: arm_ends(p, length, shoulders,
-                                   min_branch=self.options.two_hand_branch))
+                                   min_branch=self.options.two_hand_branch,
+                                   both_shoulders=self.options.two_hand_shoulders))
                if self.options.two_hand_ends else None)
         return region_candidates(clusters, comp, min_size, 2,
                                  lambda p, c: self._tip(p, c, hand_half, shoulders), two)
@@ -430,7 +432,8 @@ class HandFinder:
                     x - g <= hx <= x + w + g and y - g <= hy <= y + h + g
                     for hx, hy in hands) >= 2:
                 ends = arm_ends(pts, length, shoulders,
-                                min_branch=self.options.two_hand_branch)
+                                min_branch=self.options.two_hand_branch,
+                                both_shoulders=self.options.two_hand_shoulders)
                 if len(ends) >= 2:
                     out.extend(ends)
                     continue
@@ -588,23 +591,25 @@ def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
 
 
 def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float, float]],
-             max_ends: int = 6, min_branch: float = 0.5,
-             attach: float = 1.5) -> list[tuple[float, float]]:
+             max_ends: int = 6, min_branch: float = 0.7, attach: float = 1.5,
+             both_shoulders: bool = False) -> list[tuple[float, float]]:
     """The two hands of a skin region made of both bare arms ((M, 2) integer ``points``),
     or ``[]``.
 
     The region's ends are found by farthest-point sampling of the path length inside it
     (:func:`geodesic_from`) from its point nearest a shoulder: each next end is the point
-    farthest from all ends so far, while that is at least ``length`` (a hand length). The
-    region holds both arms when it has an end within ``attach * length`` of each shoulder
-    (a shoulder's estimate is a few cm off; bare upper arms end there): then the hands are
-    the two other ends with the longest own branches (how far along the region an end is from
-    where its path parts from the others', the tree's Gromov product), each at least
-    ``min_branch * length`` (an elbow's corner is a short bump of an X; a hand beyond the
-    crossing 0.7-1.3 hand lengths measured on synthetic ones), each with its hand point: the
-    centroid of the region within ``length`` of the end along the region. A single arm, or
-    forearms without their upper arms (short sleeves), are no pair: ``[]`` (an elbow's corner
-    of an arm folded to the chin has as long a branch as a crossed hand)."""
+    farthest from all ends so far, while that is at least ``length`` (a hand length). Ends
+    within ``attach * length`` of a shoulder are where an arm comes from (a shoulder's
+    estimate is a few cm off; bare upper arms end there); with ``both_shoulders`` the region
+    must have one at each shoulder (both arms bare up to the shoulders). The hands are the two
+    other ends with the longest own branches (how far along the region an end is from where
+    its path parts from the others', the tree's Gromov product), each at least ``min_branch
+    * length`` (an elbow's corner of an X is a short bump), each with its hand point: the
+    centroid of the region within ``length`` of the end along the region. ``[]`` without two.
+    Known limit: measured on synthetic arms, a hand beyond the crossing has a branch of only
+    0.7-1.3 hand lengths, and the corner of an arm folded to the chin 1.1-1.5, so one folded
+    arm can give a "pair" (its hand and its elbow) unless ``both_shoulders``; the callers only
+    ask when both tracked hands are at the region."""
     if len(points) < 3 or len(shoulders) < 2:
         return []
     sh = np.asarray(list(shoulders.values()), float)
@@ -627,7 +632,7 @@ def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float
         caps.append(gj)
         dist = np.fmin(dist, np.where(np.isnan(gj), np.inf, gj))
     attached = [k for k in range(len(ends)) if d_sh[ends[k]] < attach * length]
-    if len({int(np.argmin(d_all[ends[k]])) for k in attached}) < 2:
+    if both_shoulders and len({int(np.argmin(d_all[ends[k]])) for k in attached}) < 2:
         return []  # not both arms up to their shoulders
     D = np.array([[caps[i][ends[j]] for j in range(len(ends))] for i in range(len(ends))])
     D = np.where(np.isnan(D), np.inf, D)

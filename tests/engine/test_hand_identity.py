@@ -118,20 +118,25 @@ def test_arm_ends_finds_both_hands_of_crossed_bare_arms():
     assert len(ends) == 2
     for h in (lh, rh):
         assert min(np.hypot(e[0] - h[0], e[1] - h[1]) for e in ends) < HALF
-    # one arm, folded with the hand at the chin (its elbow's corner is as long a branch as a
-    # crossed hand) or stretched out, has one hand: no pair
-    for elbow, hand in (((200, 135), (165, 100)), ((205, 140), (172, 105)),
-                        ((215, 120), (250, 150))):
+    assert len(arm_ends(pts, 1.2 * 2 * HALF, sh, both_shoulders=True)) == 2
+    # one arm stretched out or hanging has one hand: no pair
+    for elbow, hand in (((215, 120), (250, 150)), ((192, 138), (196, 194))):
         one = np.zeros_like(m)
         _arm(one, LEFT_SH, elbow, hand)
         ys, xs = np.nonzero(one)
         assert arm_ends(np.stack([xs, ys], axis=1), 1.2 * 2 * HALF, sh) == []
-    # forearms crossed without their upper arms (short sleeves): no pair either (unknown)
+    # one arm folded with the hand at the chin: its elbow's corner is as long a branch as a
+    # crossed hand (the known limit); asking for both arms up to the shoulders refuses it,
+    # and crossed forearms without their upper arms (short sleeves)
+    fold = np.zeros_like(m)
+    _arm(fold, LEFT_SH, (205, 140), (172, 105))
     fore = np.zeros_like(m)
     _arm(fore, (192, 140), (192, 140), (135, 165))
     _arm(fore, (128, 140), (128, 140), (185, 165))
-    ys, xs = np.nonzero(fore)
-    assert arm_ends(np.stack([xs, ys], axis=1), 1.2 * 2 * HALF, sh) == []
+    for one in (fold, fore):
+        ys, xs = np.nonzero(one)
+        assert arm_ends(np.stack([xs, ys], axis=1), 1.2 * 2 * HALF, sh,
+                        both_shoulders=True) == []
 
 
 def test_tips_gives_each_crossed_hand_its_point_when_both_hands_are_there():

@@ -182,3 +182,60 @@ def test_arm_side_is_unknown_without_a_forearm_or_off_skin():
     f = HandFinder(HandFinderOptions(arm_sides=False))
     f.last_mask = _crossed()[0]
     assert f.arm_side((135, 165), HALF, MID) == 0
+
+
+# ------------------------------------------------- real signing: crossed hands named by arm
+def _asl_crossed(shared_data, n, seed=0):
+    """``n`` frames of RWTH-BOSTON-104's real hand/nose tracks where the hands are crossed
+    (the person's left hand on the image's left of the right one)."""
+    import csv
+
+    path = shared_data / "asl_rwth_boston104_hand_nose_tracks" / "hands_condensed.csv"
+    with open(path, newline="") as fh:
+        a = np.array([[float(r[k]) for k in ("left-x", "left-y", "right-x", "right-y",
+                                            "nose-x", "nose-y")] for r in csv.DictReader(fh)])
+    crossed = np.flatnonzero(a[:, 0] < a[:, 2])
+    return a[np.random.default_rng(seed).choice(crossed, n, replace=False)]
+
+
+def _elbow(shoulder, hand, side, upper, fore):
+    """The elbow of a two-bone arm from ``shoulder`` to ``hand``, out to its own ``side``
+    (+1: image right) and down."""
+    s, h = np.asarray(shoulder, float), np.asarray(hand, float)
+    d = h - s
+    r = float(np.clip(np.hypot(*d), 1e-3, upper + fore - 1e-3))
+    u = d / max(float(np.hypot(*d)), 1e-6)
+    x = (upper ** 2 - fore ** 2 + r * r) / (2 * r)
+    n = np.array([-u[1], u[0]]) * np.sqrt(max(upper ** 2 - x * x, 0.0))
+    return max((s + x * u + n, s + x * u - n),
+               key=lambda c: side * (c[0] - s[0]) + 0.5 * (c[1] - s[1]))
+
+
+def test_real_signing_crossed_hands_are_named_by_their_forearms(shared_data):
+    """Real signing hand positions (crossed in 15 % of the database's frames), bare arms put
+    on them with adult proportions (face 36 px, upper arm 2 face widths, elbow to hand 2.3):
+    position names every one of these hands the wrong way round; the forearm almost never
+    does, and names most hands that are apart."""
+    import cv2
+
+    fw = 36.0
+    half = 0.45 * fw
+    frames = _asl_crossed(shared_data, 300)
+    f = HandFinder()
+    got = []
+    for lx, ly, rx, ry, nx, ny in frames:
+        m = np.zeros((300, 340), np.uint8)
+        for hand, side in (((lx, ly), 1), ((rx, ry), -1)):
+            s = (nx + side * 1.2 * fw, ny + 1.3 * fw)
+            e = _elbow(s, hand, side, 2.0 * fw, 2.3 * fw)
+            p = [tuple(int(round(v)) for v in q) for q in (s, e, hand)]
+            cv2.line(m, p[0], p[1], 1, 11)
+            cv2.line(m, p[1], p[2], 1, 9)
+            cv2.circle(m, p[2], int(0.7 * half), 1, -1)
+        f.last_mask = m > 0
+        got.append((f.arm_side((lx, ly), half, nx), -f.arm_side((rx, ry), half, nx)))
+    got = np.array(got)  # +1: named right, -1: wrong, 0: unknown
+    apart = np.hypot(frames[:, 0] - frames[:, 2], frames[:, 1] - frames[:, 3]) >= 4 * half
+    assert np.mean(got == -1) <= 0.06  # measured 0.0 / 0.03 (left / right)
+    assert np.mean(got == 1) >= 0.3  # measured 0.38 / 0.38 (touching hands: unknown)
+    assert np.mean(got[apart] == 1) >= 0.65  # measured 0.78 / 0.79 (80 frames)

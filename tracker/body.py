@@ -132,11 +132,14 @@ class BodyOptions:
     chest_half_h_h: float = 0.04  # ... half height
     # the trunk's surface first, from a box around the torso point over most of the chest's
     # breadth and from near the shoulders' line to near the hips; the chest box's samples
-    # count only within trunk_layer_m of it (hands held at the chest covered 93 % of the
-    # chest box on the studio's `sign`: its median was the hands', 20 cm in front)
+    # count only from trunk_front_m in front of it to trunk_layer_m behind it (hands held at
+    # the chest covered 93 % of the chest box on the studio's `sign`: its median was the
+    # hands', 20 cm in front; the trunk's sides are farther than its front, so its median
+    # lies behind the chest's front: more room in front)
     trunk_half_w_h: float = 0.07
     trunk_half_h_h: float = 0.13
     trunk_layer_m: float = 0.08
+    trunk_front_m: float = 0.10
     chest_gate_m: float = 0.5  # chest samples within this of the head's depth count
     chest_quantile: float = 0.5  # of the chest's depths (above 0.5: arms in front ignored)
     shoulder_quantile: float = 0.5  # of the shoulder's surface depths
@@ -990,7 +993,7 @@ class BodyModel:
                                     o.chest_quantile)
             if z_trunk is not None:
                 z_chest = self._surface(images, torso, o.chest_half_w_h * H,
-                                        o.chest_half_h_h * H, z_trunk - o.trunk_layer_m,
+                                        o.chest_half_h_h * H, z_trunk - o.trunk_front_m,
                                         z_trunk + o.trunk_layer_m, o.chest_quantile)
                 if z_chest is None:
                     z_chest = z_trunk

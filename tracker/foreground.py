@@ -381,7 +381,8 @@ def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
 
 def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The depth model's vote. ``z`` current depth, ``bg`` background depth (NaN: unknown).
+    """The depth model's vote. ``z`` current depth, ``bg`` background depth (NaN: unknown;
+    both finite elsewhere).
 
     Rules (``bg`` here already holds the interpolated background where none was learned):
 
@@ -399,13 +400,14 @@ def depth_decision(z: np.ndarray, bg: np.ndarray, options: ForegroundOptions
     valid = np.isfinite(z)
     known = np.isfinite(bg)
     with np.errstate(invalid="ignore"):
-        gap = bg - z
+        gap = bg - z  # NaN where either is unknown: every comparison below is False there
         thr = np.float32(options.depth_margin_m) + np.float32(options.depth_margin_rel) * bg
-        near = valid & known & (gap > thr)
-        far_band = valid & ~known & (z < np.float32(options.max_person_distance_m))
-        strong = valid & known & (gap > np.float32(options.strong_depth_margin_m))
-    measured = near | far_band
-    strong |= far_band
+        measured = gap > thr  # = valid & known & (gap > thr)
+        strong = gap > np.float32(options.strong_depth_margin_m)
+        if not known.all():
+            far_band = valid & ~known & (z < np.float32(options.max_person_distance_m))
+            measured |= far_band
+            strong |= far_band
     candidates = ~valid & _dilate(measured, options.hole_radius)
     return measured, candidates, strong
 
@@ -800,12 +802,13 @@ class Foreground:
                 clipped = x >= np.float32(o.saturation_level)
                 if tg.shape[0] * tg.shape[1] == 1:
                     x = x * (1.0 / tg[0, 0])
-                else:
-                    x = x / cv2.resize(tg, (self.pw, self.ph), interpolation=cv2.INTER_LINEAR)
+                else:  # (into the resized gains: a new array, prepared.x stays as it is)
+                    g_img = cv2.resize(tg, (self.pw, self.ph), interpolation=cv2.INTER_LINEAR)
+                    x = np.divide(x, g_img, out=g_img)
                 # a clipped channel only says "at least this bright": where the background is
                 # brighter still, that is consistent with the background
                 if clipped.any():
-                    x = np.where(clipped, np.maximum(x, self._bgr_mean), x)
+                    np.maximum(x, self._bgr_mean, out=x, where=clipped)
                 np.minimum(x, 255.0, out=x)
             feat = color_features(x, o.dark_intensity)
             color_vote = color_deviation(feat, self._c_mean, self._c_var, o)

@@ -200,6 +200,10 @@ def add_speed(p) -> None:
                         "pipelined: tracker.pipelined (the next frame's depth, preparation and "
                         "foreground in a worker thread; the same results); both (default): "
                         "each in turn on the same frames")
+    p.add_argument("--opencv-threads", type=int, metavar="N",
+                   help="cv2.setNumThreads(N) before timing (default: OpenCV's own choice, "
+                        "one per core); 1 leaves each of the pipelined runner's two threads "
+                        "one core")
 
 
 def _timed_run(cal, frames, config: str, pipelined: bool):
@@ -222,6 +226,8 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
 def run_speed(args) -> int:
     import cv2
 
+    if getattr(args, "opencv_threads", None) is not None:
+        cv2.setNumThreads(max(0, int(args.opencv_threads)))
     print(f"bodydesk bench speed: kind {args.kind}, scenario {args.scenario}, {args.frames} "
           f"frames at 640x480 pre-decoded in memory")
     print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads "

@@ -11,9 +11,13 @@ and foreground mask.
   the paper's multiples of the face size (a detector's face box is not a body measurement: its
   framing varies by detector and by person). With depth, the torso's depth is the robust
   depth of the person's chest region (its surface plus half the chest's depth) rather than the
-  head's; each shoulder's depth is the surface under it when that agrees with the chest; each
-  shoulder's distance from the head's column comes from the silhouette's run at the shoulder
-  line (a turned person's shoulders come closer), never wider than the proportions.
+  head's, counting only the chest's samples near the trunk's surface (hands held in front of
+  the chest are not the chest); each shoulder's depth is the surface under it when that agrees
+  with the chest; the shoulders are centred on the trunk's midline, the middle of the
+  silhouette's run at the shoulder line (in profile the face the head tracker follows is ahead
+  of the trunk), each a deltoid inside its edge (a turned person's shoulders come closer),
+  never wider than the proportions; before a foreground is learned the silhouette is the
+  depth layer around the chest.
 - Elbows: closed form for the paper's two bone-length equations: the elbow lies on the circle
   where the sphere of the upper arm's length around the shoulder meets the sphere of the
   forearm's length around the hand. Which point of that circle: with depth and foreground,
@@ -23,7 +27,9 @@ and foreground mask.
   both bone lengths exactly. A hand beyond the arm's reach is a wrong hand: the elbow is then
   sought on the upper arm's sphere by the image alone. The arm's length is learned for the
   person over time (a robust maximum of the shoulder-hand distances seen, impossible ones
-  rejected, within a bounded factor of the proportions).
+  rejected, within a bounded factor of the proportions). A hand measured far beyond the
+  reach on a ray that passes within it has something else's depth (the wall): it is put on
+  its ray within the reach, and its elbow found from the image as for a hand out of reach.
 - ``BodyOptions.paper()``: the paper's model (face-size proportions at the head's depth).
 - Stereo: the hands' depth is measured again on the working depth image (the person's
   pixels around the hand point, outliers dropped, a nearer quantile, smoothed over frames):

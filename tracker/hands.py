@@ -112,6 +112,14 @@ class HandFinderOptions:
     arm_reach: float = 2.5
     arm_margin: float = 0.5
     arm_coherence: float = 0.8  # ...from a forearm seen in one direction (arm_side)
+    # with depth, a sleeved forearm is the foreground more than arm_front_m in front of the
+    # chest's surface (the arm_chest_quantile of the foreground's depths in the clothing's
+    # chest box: the surface behind hands held there; a forearm is 6-8 cm thick); 0: skin only
+    arm_front_m: float = 0.06
+    arm_chest_quantile: float = 0.75
+    # frames between checks of uncrossed hands' names by their forearms (both forearms
+    # leading to the other side's elbow: the names are swapped); 0: never
+    arm_check_every: int = 5
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -153,7 +161,9 @@ class HandFinderOptions:
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \
-                or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1:
+                or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1 \
+                or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
+                or self.arm_check_every < 0:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
                              ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
@@ -457,13 +467,41 @@ class HandFinder:
             return None  # the thickest skin near the box is not this hand's palm (a blob beside)
         return p
 
-    def arm_side(self, point: tuple[float, float], hand_half: float, midline_x: float) -> int:
+    def arm_mask(self, depth: np.ndarray | None, fg: np.ndarray | None,
+                 head_box: tuple[float, float, float, float] | None) -> np.ndarray | None:
+        """With depth: the foreground in front of the chest's surface (sleeved forearms held
+        across the body), for :meth:`arm_side`; ``None`` without depth or a chest to see."""
+        o = self.options
+        if depth is None or fg is None or head_box is None or o.arm_front_m <= 0 \
+                or depth.shape != fg.shape:
+            return None
+        x, y, w, h = head_box
+        cx = x + w / 2
+        y0 = y + h + o.neck_below * h
+        H, W = depth.shape
+        x0, x1 = int(max(0, cx - o.chest_width * w / 2)), int(min(W, cx + o.chest_width * w / 2))
+        y0, y1 = int(max(0, y0)), int(min(H, y0 + o.chest_height * h))
+        if x1 <= x0 or y1 <= y0:
+            return None
+        z = depth[y0:y1, x0:x1][fg[y0:y1, x0:x1]]
+        z = z[np.isfinite(z)]
+        if z.size < 0.1 * (x1 - x0) * (y1 - y0):
+            return None
+        chest = float(np.quantile(z, o.arm_chest_quantile))
+        with np.errstate(invalid="ignore"):
+            return fg & (depth < chest - o.arm_front_m)
+
+    def arm_side(self, point: tuple[float, float], hand_half: float, midline_x: float,
+                 arms: np.ndarray | None = None) -> int:
         """+1: the hand at ``point`` is on the person's left arm, -1: the right, 0: unknown
-        (:func:`arm_side` on the last skin mask; no bare forearm, no evidence)."""
+        (:func:`arm_side` on the last skin mask, with the sleeved ``arms`` of
+        :meth:`arm_mask` if given; no forearm to see, no evidence)."""
         if not self.options.arm_sides or self.last_mask is None:
             return 0
         length = self.options.tip_length * 2 * hand_half
-        return arm_side(self.last_mask, point, length, midline_x,
+        m = self.last_mask if arms is None or arms.shape != self.last_mask.shape \
+            else self.last_mask | arms
+        return arm_side(m, point, length, midline_x,
                         self.options.arm_reach * length, self.options.arm_margin * hand_half,
                         self.options.arm_coherence)
 

@@ -451,6 +451,7 @@ class Tracker:
                                          self.head.state.depth,
                                          [tuple(h.state.estimate[:2])
                                           for h in self.hands.values() if h.active])
+            self._arm_inputs = (depth_w, fg_w)  # the sleeved forearms' evidence (_arms_agree)
             tips = self.finder.tips(skin, self._hand_half(), self._shoulders(),
                                     [tuple(h.state.estimate[:2] + h.state.estimate[4:6])
                                      for h in self.hands.values() if h.active])
@@ -992,7 +993,11 @@ class Tracker:
             self._pair_seen = True
         limit = (self.options.swap_frames if self._pair_seen
                  else self.options.swap_unseen_frames)
-        if self._crossed >= limit:
+        every = self.finder.options.arm_check_every
+        # uncrossed, but both forearms lead to the other side's elbow: named the wrong way
+        wrong = (not crossed and every > 0 and self._frames % every == 0
+                 and self._arms_agree(lh, rh) <= -2)
+        if self._crossed >= limit or wrong:
             lh.state, rh.state = rh.state, lh.state
             self._good = {"left_hand": self._good["right_hand"],
                           "right_hand": self._good["left_hand"]}
@@ -1013,10 +1018,11 @@ class Tracker:
         if hb is None:
             return 0
         half, mid = self._hand_half(), hb[0] + hb[2] / 2
+        arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
         score = 0
         for t in trackers:
             if t.active:
-                side = self.finder.arm_side(tuple(t.state.estimate[:2]), half, mid)
+                side = self.finder.arm_side(tuple(t.state.estimate[:2]), half, mid, arms)
                 score += side if t.side == "left" else -side
         return score
 

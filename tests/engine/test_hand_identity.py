@@ -239,3 +239,39 @@ def test_real_signing_crossed_hands_are_named_by_their_forearms(shared_data):
     assert np.mean(got == -1) <= 0.06  # measured 0.0 / 0.03 (left / right)
     assert np.mean(got == 1) >= 0.3  # measured 0.38 / 0.38 (touching hands: unknown)
     assert np.mean(got[apart] == 1) >= 0.65  # measured 0.78 / 0.79 (80 frames)
+
+
+def test_sleeved_forearm_in_front_of_the_chest_names_a_crossed_hand_with_depth():
+    """Long sleeves: only the hand is skin; with depth the forearm is the foreground in
+    front of the chest's surface, and it leads the crossed hand to its own elbow."""
+    import cv2
+
+    H, W = 240, 320
+    depth = np.full((H, W), 2.5, np.float32)  # the wall
+    fg = np.zeros((H, W), bool)
+    body = np.zeros((H, W), np.uint8)
+    cv2.ellipse(body, (160, 160), (55, 90), 0, 0, 360, 1, -1)
+    fg |= body > 0
+    depth[body > 0] = 1.5  # the chest
+    arm = np.zeros((H, W), np.uint8)
+    cv2.line(arm, (192, 140), (140, 168), 1, 11)  # the left forearm, sleeved, across the body
+    fg |= arm > 0
+    depth[arm > 0] = 1.40
+    skin = np.zeros((H, W), bool)
+    _disc(skin, (135, 170), 9)  # the left hand, image-left of the midline
+    fg |= skin
+    depth[skin] = 1.38
+    f = HandFinder()
+    f.last_mask = skin
+    head_box = (142.0, 38.0, 36.0, 44.0)
+    assert f.arm_side((135, 170), HALF, MID) == 0  # skin alone: no forearm
+    arms = f.arm_mask(depth, fg, head_box)
+    assert arms is not None and arms[150, 170] and not arms[200, 160]  # forearm, not chest
+    assert f.arm_side((135, 170), HALF, MID, arms) == 1
+    # without depth, or with the rule off, no sleeve evidence
+    assert f.arm_mask(None, fg, head_box) is None
+    assert HandFinder(HandFinderOptions(arm_front_m=0)).arm_mask(depth, fg, head_box) is None
+    # a forearm lying on the chest at its depth is no evidence
+    flat = depth.copy()
+    flat[arm > 0] = 1.5
+    assert f.arm_side((135, 170), HALF, MID, f.arm_mask(flat, fg, head_box)) == 0

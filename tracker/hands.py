@@ -67,6 +67,19 @@ class HandFinderOptions:
     clothes_rate: float = 0.05
     clothes_min: float = 0.02
     clothes_bits: int = 4
+    # with depth, a pixel of the clothing's colours that is more than clothes_front_m nearer
+    # than the clothing's surface (the median depth of the chest and hip boxes, learned with
+    # their colours) is an arm or a hand in front of the body, not the clothing (a bare arm
+    # across a beige shirt has the shirt's colours; a forearm is 6-8 cm thick); 0: off.
+    # Off by default: one number for the body's surface fails a person walking in turned
+    # sideways (the near side of the torso is kept as skin), and with it the studio's RGB-D
+    # `skin` left hand fell from 92 to 41 % (seed 7, with reach_m); 0.08 is the tested value
+    clothes_front_m: float = 0.0
+    # with depth, skin farther than reach_m in 3D from the nearer shoulder is no hand of this
+    # person (a standing person's legs, a second person beside): an adult's shoulder to hand
+    # centre is 0.35 statures (0.6 m at 1.70 m, 0.68 m at 1.95 m), plus half a hand and the
+    # shoulder's own error; the shoulders lie at the head's depth. 0: off
+    reach_m: float = 0.8
     # the neck below the face is skin at the head's depth: this much (face heights) below the
     # chin and this wide (face widths) is removed with the face
     neck_below: float = 1.0
@@ -141,6 +154,12 @@ class HandFinderOptions:
     template_open: int = 3  # px: the nearer pixels' opening (a hand is no 1-2 px sliver)
     template_quantile: float = 0.02  # of a cell's depths: its surface (the nearest, robustly)
     template_clear: float = 0.5
+    # without depth the zone's skin is learned instead (its share of skin pixels in the same
+    # cells, at template_rate while the zone is clear): a skin pixel in a cell that held less
+    # than skin_template_max skin is a hand sticking out of the face's and neck's own shape
+    # (a hand at the chin is wider than the neck), and stays; unlearned cells are removed
+    skin_template: bool = True
+    skin_template_max: float = 0.25
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -150,9 +169,10 @@ class HandFinderOptions:
                              "tip_elongation >= 1, max_points >= 10")
         if self.chest_width <= 0 or self.chest_height <= 0 or not 0 < self.clothes_rate <= 1 \
                 or self.hips_below < 0 or self.hips_width <= 0 \
-                or not 0 <= self.clothes_min < 1 or not 1 <= self.clothes_bits <= 8:
+                or not 0 <= self.clothes_min < 1 or not 1 <= self.clothes_bits <= 8 \
+                or self.clothes_front_m < 0 or self.reach_m < 0:
             raise ValueError("HandFinderOptions: chest_width, chest_height > 0, clothes_rate "
-                             "in (0, 1]")
+                             "in (0, 1], clothes_front_m, reach_m >= 0")
         if self.neck_below < 0 or self.neck_width < 0 or self.forehead < 0 \
                 or self.front_gap_m <= 0 \
                 or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1:
@@ -168,10 +188,11 @@ class HandFinderOptions:
                              ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
                 or self.template_gap_m <= 0 or self.template_clear < 0 \
-                or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0:
+                or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0 \
+                or not 0 <= self.skin_template_max <= 1:
             raise ValueError("HandFinderOptions: template_cells >= 1, template_rate in (0, 1], "
-                             "template_gap_m > 0, template_clear >= 0, template_quantile "
-                             "in [0, 1]")
+                             "template_gap_m > 0, template_clear >= 0, template_quantile, "
+                             "skin_template_max in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -197,17 +218,21 @@ class HandFinder:
         self.clothes: np.ndarray | None = None  # colour shares of the clothing...
         self.face: np.ndarray | None = None  # ...and of the face
         self._parts: list[np.ndarray | None] = [None, None]  # chest, hips
+        self._parts_z: list[float | None] = [None, None]  # their surfaces' depths (m)
         self.zone_depth: np.ndarray | None = None  # (rows, cols) learned zone surface - head
         self.zone_known: np.ndarray | None = None  # (rows, cols) bool
         self.face_z: float | None = None  # the head's depth while the zone was seen clear
         self._head_z: float | None = None  # the head's depth of the last frame
+        self.zone_skin: np.ndarray | None = None  # (rows, cols) learned skin share, no depth
 
     def reset(self) -> None:
         """Forget the person's clothing and face colours and the face zone's surface."""
         self.clothes = self.face = None
         self._parts = [None, None]
+        self._parts_z = [None, None]
         self.zone_depth = self.zone_known = None
         self.face_z = self._head_z = None
+        self.zone_skin = None
 
     def _zone_front(self, zone: np.ndarray, depth: np.ndarray, head_depth: float,
                     box: tuple[float, float, float, float], clear: bool,
@@ -269,6 +294,42 @@ class HandFinder:
             out = cv2.morphologyEx(out.view(np.uint8), cv2.MORPH_OPEN, k).view(bool)
         return out, ref
 
+    def _zone_stick(self, zone: np.ndarray, m: np.ndarray,
+                    box: tuple[float, float, float, float], clear: bool) -> np.ndarray:
+        """(no depth) The zone's skin pixels in cells that held little skin while the zone was
+        clear (a hand sticking out of the face's and neck's shape); learns the cells' skin
+        shares first when ``clear``."""
+        o = self.options
+        cols, rows = o.template_cells
+        bx0, by0, bx1, by1 = box
+        ys, xs = np.nonzero(zone)
+        ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
+        iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
+        cell = iy * cols + ix
+        on = m[ys, xs]
+        if clear:
+            n = np.bincount(cell, minlength=rows * cols)
+            k = np.bincount(cell[on], minlength=rows * cols)
+            share = np.where(n > 0, k / np.maximum(n, 1), np.nan).reshape(rows, cols)
+            a = o.template_rate
+            old = self.zone_skin
+            self.zone_skin = share if old is None else np.where(
+                np.isfinite(old) & np.isfinite(share), (1 - a) * old + a * share,
+                np.where(np.isfinite(share), share, old))
+        out = np.zeros_like(zone)
+        if self.zone_skin is None:
+            return out
+        learned = self.zone_skin.reshape(-1)[cell]
+        with np.errstate(invalid="ignore"):
+            stick = on & (learned < o.skin_template_max)  # NaN (never seen): removed
+        out[ys[stick], xs[stick]] = True
+        if o.template_open > 1:
+            import cv2
+
+            kk = np.ones((o.template_open, o.template_open), np.uint8)
+            out = cv2.morphologyEx(out.view(np.uint8), cv2.MORPH_OPEN, kk).view(bool)
+        return out
+
     def _coarse(self, index: np.ndarray, bits: int) -> np.ndarray:
         cb = min(self.options.clothes_bits, bits)
         k, full = bits - cb, (1 << bits) - 1
@@ -289,7 +350,7 @@ class HandFinder:
         n = 1 << (3 * min(self.options.clothes_bits, bits))
         return np.bincount(c.ravel(), minlength=n).astype(np.float64) / max(1, c.size)
 
-    def _learn_clothes(self, index, bits, fg, head_box, hands) -> None:
+    def _learn_clothes(self, index, bits, fg, head_box, hands, depth=None) -> None:
         o = self.options
         x, y, w, h = head_box
         cx, cy = x + w / 2, y + h / 2
@@ -309,23 +370,34 @@ class HandFinder:
             if c is not None:
                 old = self._parts[k]
                 self._parts[k] = c if old is None else (1 - a) * old + a * c
+                if depth is not None and o.clothes_front_m > 0:
+                    z = _box_median(depth, (x0, y0, x1, y1), fg)
+                    if z is not None:
+                        oz = self._parts_z[k]
+                        self._parts_z[k] = z if oz is None else (1 - a) * oz + a * z
         known = [c for c in self._parts if c is not None]
         self.clothes = np.stack(known) if known else None
 
     def skin_mask(self, skin_lut: np.ndarray, index: np.ndarray, foreground: np.ndarray | None,
                   head_box: tuple[float, float, float, float] | None,
                   depth: np.ndarray | None = None, head_depth: float | None = None,
-                  hands: list[tuple[float, float]] = ()) -> np.ndarray:
+                  hands: list[tuple[float, float]] = (),
+                  shoulders: dict[str, tuple[float, float]] | None = None,
+                  camera: tuple[float, float, float] | None = None) -> np.ndarray:
         """Skin pixels that may be a hand. The face box (scaled by ``face_margin``) and the
         neck below it are removed; with ``depth`` and the head's ``head_depth`` only the pixels
         of that zone that are not ``front_gap_m`` nearer than the head (a hand in front of the
-        face stays), and skin more than ``behind_m`` behind the head is dropped."""
+        face stays), and skin more than ``behind_m`` behind the head is dropped; with the
+        ``shoulders`` (working pixels, at the head's depth) and ``camera`` = (focal length,
+        cx, cy) in working pixels, so is skin beyond ``reach_m`` (3D) of both shoulders."""
         m = skin_lut[index]
+        has_depth = depth is not None and head_depth is not None and depth.shape == m.shape
         if foreground is not None:
             m &= foreground
         if head_box is not None and self.options.face_ratio > 0:
             bits = int(round(np.log2(skin_lut.size) / 3))
-            self._learn_clothes(index, bits, foreground, head_box, hands)
+            self._learn_clothes(index, bits, foreground, head_box, hands,
+                                depth if has_depth else None)
             if self.clothes is not None and self.face is not None:
                 clothing = np.any((self.clothes >= self.options.clothes_min)
                                   & (self.clothes > self.options.face_ratio * self.face[None]),
@@ -333,6 +405,11 @@ class HandFinder:
                 if clothing.any():
                     ys, xs = np.nonzero(m)
                     drop = clothing[self._coarse(index[ys, xs], bits)]
+                    zc = [z for z in self._parts_z if z is not None]
+                    if has_depth and zc and self.options.clothes_front_m > 0:
+                        # nearer than the clothing's surface: an arm or hand in front of it
+                        with np.errstate(invalid="ignore"):
+                            drop &= ~(depth[ys, xs] < min(zc) - self.options.clothes_front_m)
                     m[ys[drop], xs[drop]] = False
         if head_box is not None:
             o = self.options
@@ -350,23 +427,28 @@ class HandFinder:
             nx1 = int(min(W, cx + o.neck_width * w / 2))
             ny0, ny1 = int(max(0, y1)), int(max(0, min(H, cy + h / 2 + o.neck_below * h)))
             zone[ny0:ny1, nx0:nx1] = True
+            # the zone is clear when both hands are tracked away from it
+            gx, gy = o.template_clear * w, o.template_clear * h
+            box = (cx - k * w / 2, y0, cx + k * w / 2, max(y1, ny1))
+            clear = len(hands) >= 2 and all(
+                not (box[0] - gx <= hx <= box[2] + gx and box[1] - gy <= hy <= box[3] + gy)
+                for hx, hy in hands)
             if use_depth and o.face_template:
-                # the zone is clear when both hands are tracked away from it
-                gx, gy = o.template_clear * w, o.template_clear * h
-                box = (cx - k * w / 2, y0, cx + k * w / 2, max(y1, ny1))
-                clear = len(hands) >= 2 and all(
-                    not (box[0] - gx <= hx <= box[2] + gx and box[1] - gy <= hy <= box[3] + gy)
-                    for hx, hy in hands)
                 front, head_depth = self._zone_front(zone, depth, head_depth, box, clear,
                                                      foreground)
                 zone &= ~front
             elif use_depth:
                 with np.errstate(invalid="ignore"):
                     zone &= ~(depth < head_depth - o.front_gap_m)
+            elif o.skin_template:
+                zone &= ~self._zone_stick(zone, m, box, clear)
             m &= ~zone
         if depth is not None and head_depth is not None and depth.shape == m.shape:
             with np.errstate(invalid="ignore"):
                 m &= ~(depth > head_depth + self.options.behind_m)  # NaN (a hole) stays
+            if self.options.reach_m > 0 and shoulders and camera is not None:
+                m &= ~beyond_reach(m, depth, head_depth, shoulders, camera,
+                                   self.options.reach_m)
             if self.options.min_depth_share > 0 and m.any():
                 import cv2
 
@@ -580,6 +662,42 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length
     p = points[cap].mean(axis=0)
     return float(p[0]), float(p[1])
+
+
+def _box_median(depth: np.ndarray, box, fg: np.ndarray | None) -> float | None:
+    """Median finite depth of the (foreground) pixels in ``box`` = (x0, y0, x1, y1)."""
+    H, W = depth.shape
+    x0, y0, x1, y1 = (int(max(0, min(lim, v))) for v, lim in zip(box, (W, H, W, H)))
+    if x1 <= x0 or y1 <= y0:
+        return None
+    z = depth[y0:y1, x0:x1]
+    if fg is not None:
+        z = z[fg[y0:y1, x0:x1]]
+    z = z[np.isfinite(z)]
+    return float(np.median(z)) if z.size else None
+
+
+def beyond_reach(m: np.ndarray, depth: np.ndarray, head_depth: float,
+                 shoulders: dict[str, tuple[float, float]],
+                 camera: tuple[float, float, float], reach_m: float) -> np.ndarray:
+    """The pixels of mask ``m`` whose 3D point (``depth``, pinhole ``camera`` = (f, cx, cy))
+    lies farther than ``reach_m`` from every shoulder (image points at ``head_depth``). A pixel
+    without depth is kept (the mask's depth-share rule judges its region)."""
+    f, cx, cy = camera
+    out = np.zeros_like(m)
+    ys, xs = np.nonzero(m)
+    if xs.size == 0 or not shoulders:
+        return out
+    z = depth[ys, xs]
+    X, Y = (xs - cx) * z / f, (ys - cy) * z / f
+    best = np.full(xs.shape, np.inf)
+    for su, sv in shoulders.values():
+        sx, sy = (su - cx) * head_depth / f, (sv - cy) * head_depth / f
+        best = np.minimum(best, (X - sx) ** 2 + (Y - sy) ** 2 + (z - head_depth) ** 2)
+    with np.errstate(invalid="ignore"):
+        far = best > reach_m * reach_m  # NaN (no depth): False
+    out[ys[far], xs[far]] = True
+    return out
 
 
 #: what cv2.distanceTransform gives where no zero pixel exists at all (FLT_MAX)

@@ -447,10 +447,12 @@ class Tracker:
                 and self.head.state.score >= o.skin_refresh_min):
             self._refresh_skin(col)
         if self.head.active and self._skin_lut is not None:
+            cal, k = self.calibration, self.scale
             skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self._face_box(), depth_w,
                                          self.head.state.depth,
                                          [tuple(h.state.estimate[:2])
-                                          for h in self.hands.values() if h.active])
+                                          for h in self.hands.values() if h.active],
+                                         self._shoulders(), (cal.fx * k, cal.cx * k, cal.cy * k))
             self._arm_inputs = (depth_w, fg_w)  # the sleeved forearms' evidence (_arms_agree)
             tips = self.finder.tips(skin, self._hand_half(), self._shoulders(),
                                     [tuple(h.state.estimate[:2] + h.state.estimate[4:6])
@@ -874,6 +876,12 @@ class Tracker:
         zt = trk.state.depth
         if depth_w is not None and zh is not None and zt is not None \
                 and zh - zt > self.options.face_depth_gap:
+            return "front"
+        if depth_w is None and self.finder.options.skin_template \
+                and self.finder.zone_skin is not None \
+                and self._skin_share(trk) >= self.options.hand_min_skin:
+            # without depth: the box holds skin that sticks out of the face's learned shape
+            # (HandFinder._zone_stick), a hand beside or below the face, not the face itself
             return "front"
         return "merged"
 

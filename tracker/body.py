@@ -234,7 +234,8 @@ class BodyOptions:
         """The paper's 3D model as published: an upright body at the head's depth with its
         face-size proportions, the elbow towards the prior, fixed bone lengths, no image
         evidence."""
-        return BodyOptions(paper_model=True, use_images=False, arm_learning=False)
+        return BodyOptions(paper_model=True, use_images=False, arm_learning=False,
+                           hand_reach_clamp=0.0)
 
     def __post_init__(self) -> None:
         if self.face_width_m <= 0 or self.upper_arm_h <= 0 or self.forearm_h <= 0:

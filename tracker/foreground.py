@@ -988,14 +988,15 @@ class Foreground:
                                                                     > thr)
         if feat is not None:
             cnt = self._c_cnt.ravel()[idx]
-            n = np.maximum(cnt, 1.0)[:, None]
-            mean = self._c_s1.reshape(-1, 3)[idx] / n
-            var = np.maximum(self._c_s2.reshape(-1, 3)[idx] / n - mean * mean, 0.0)
-            sub |= ((cnt >= 1) & ~self._c_known.ravel()[idx]
-                    & color_deviation(feat.reshape(-1, 3)[idx], mean, var, o))
-        changed = np.zeros(cand.shape, bool)
-        changed.ravel()[idx[sub]] = True
+            pending = (cnt >= 1) & ~self._c_known.ravel()[idx]
+            if pending.any():  # (else the colour cannot restart any: skip its test)
+                n = np.maximum(cnt, 1.0)[:, None]
+                mean = self._c_s1.reshape(-1, 3)[idx] / n
+                var = np.maximum(self._c_s2.reshape(-1, 3)[idx] / n - mean * mean, 0.0)
+                sub |= pending & color_deviation(feat.reshape(-1, 3)[idx], mean, var, o)
         if sub.any():
+            changed = np.zeros(cand.shape, bool)
+            changed.ravel()[idx[sub]] = True
             self._forget_unknown(changed)
 
     def _update_color(self, x: np.ndarray, feat: np.ndarray, eligible: np.ndarray,
@@ -1120,13 +1121,15 @@ class Foreground:
         self._z_hole.ravel()[u] = seen & ~newly
         zm[u] = np.where(have & solid, mean, np.float32(np.nan))
         nu = u[newly]
-        self._z_known.ravel()[nu] = True
-        obs[nu] = 0
-        cnt[nu] = 0
-        tot[nu] = 0
-        new_mask = np.zeros(self._z_known.shape, bool)
-        new_mask.ravel()[nu] = True
-        self._adapt_depth(z, valid, eligible & ~new_mask)
+        if nu.size:
+            self._z_known.ravel()[nu] = True
+            obs[nu] = 0
+            cnt[nu] = 0
+            tot[nu] = 0
+            new_mask = np.zeros(self._z_known.shape, bool)
+            new_mask.ravel()[nu] = True
+            eligible = eligible & ~new_mask
+        self._adapt_depth(z, valid, eligible)
         self._z_complete = nu.size == u.size
         if not np.array_equal(before, np.isfinite(zm[u])):
             self._z_fill_dirty = True
@@ -1151,8 +1154,10 @@ class Foreground:
         with np.errstate(invalid="ignore"):
             thr = np.float32(o.depth_margin_m) + np.float32(o.depth_margin_rel) * self._z_mean
             far = valid & self._z_known & (z > self._z_mean + thr)
-        self._recede = np.where(far, self._recede + np.uint16(1), np.uint16(0)).astype(np.uint16)
-        flip = self._recede >= o.recede_frames
+        r = self._recede  # frames in a row: +1 where far, 0 elsewhere (in place)
+        r += np.uint16(1)
+        r *= far
+        flip = r >= o.recede_frames
         if flip.any():
             self._z_mean[flip] = z[flip]
             self._recede[flip] = 0

@@ -32,6 +32,8 @@ class FaceOptions:
     scale_factor: float = 1.05
     min_neighbors: int = 3
     min_face_frac: float = 0.045  # smallest face side, as a fraction of the image width
+    #: smallest face *part* searched for (the tracker's face_part_m), likewise
+    min_part_frac: float = 0.035
     max_face_frac: float = 0.5
     min_foreground: float = 0.5  # share of the face box that must be foreground
     # a face's core must have a human skin hue: every skin tone lies in the red-orange-yellow
@@ -63,8 +65,9 @@ class FaceOptions:
             raise ValueError("FaceOptions.detect_width must be >= 64")
         if self.scale_factor <= 1.0:
             raise ValueError("FaceOptions.scale_factor must be > 1")
-        if not 0 < self.min_face_frac < self.max_face_frac <= 1:
-            raise ValueError("FaceOptions: 0 < min_face_frac < max_face_frac <= 1")
+        if not 0 < self.min_face_frac < self.max_face_frac <= 1 or self.min_part_frac <= 0:
+            raise ValueError("FaceOptions: 0 < min_face_frac < max_face_frac <= 1, "
+                             "min_part_frac > 0")
         if not 0 <= self.min_foreground <= 1:
             raise ValueError("FaceOptions.min_foreground lies in [0, 1]")
         if self.region_pad < 0 or self.profile_every < 1:
@@ -168,6 +171,9 @@ def search_regions(mask: np.ndarray, inv_scale: float, depth: np.ndarray | None 
 class FaceDetection:
     box: tuple[float, float, float, float]  # x, y, w, h in full-resolution pixels
     profile: bool = False
+    #: a face *part* (a box smaller than a face at its depth, on a turned face): the head
+    #: box (cx, cy, half_w, half_h, full-resolution pixels) the silhouette holds round it
+    head: tuple[float, float, float, float] | None = None
 
     @property
     def centre(self) -> tuple[float, float]:
@@ -206,12 +212,15 @@ class FaceDetector:
     def process_regions(self, bgr: np.ndarray, regions: list[Region],
                         foreground: np.ndarray | None = None,
                         use_profile: bool = False,
-                        scale_factor: float | None = None) -> list[FaceDetection]:
+                        scale_factor: float | None = None,
+                        parts: bool = False) -> list[FaceDetection]:
         """Faces in each region with a width in the region's plausible range (narrowed to the
         options' ``min_face_frac``/``max_face_frac`` of the image width), largest first, with
         overlapping detections merged. ``foreground``: a bool mask of any resolution (it is
         sampled at the face box's place); a face must be ``min_foreground`` on it.
-        ``scale_factor``: the pyramid's step for this search (default the options')."""
+        ``scale_factor``: the pyramid's step for this search (default the options').
+        ``parts``: down to ``min_part_frac`` of the image width (face parts) instead of
+        ``min_face_frac``."""
         import cv2
 
         o = self.options
@@ -225,7 +234,7 @@ class FaceDetector:
             x1, y1 = min(W, int(reg.x1)), min(H, int(reg.y1))
             if x1 - x0 < 16 or y1 - y0 < 16:
                 continue
-            lo = max(o.min_face_frac * W, float(reg.min_w))
+            lo = max((o.min_part_frac if parts else o.min_face_frac) * W, float(reg.min_w))
             hi = o.max_face_frac * W if reg.max_w <= 0 else min(o.max_face_frac * W,
                                                                  float(reg.max_w))
             if hi < lo:

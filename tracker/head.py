@@ -205,3 +205,59 @@ def depth_support(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, z: f
         on = fin & (np.abs(d - z) <= gate)
     n = fin.sum(axis=1)
     return np.where(n > 0, on.sum(axis=1) / np.maximum(n, 1), 1.0)
+
+
+def silhouette_head(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w: float,
+                    aspect: float, gate_m: float, max_width: float = 1.6,
+                    min_width: float = 0.5):
+    """The head box ``(cx, cy, half_w, half_h)`` that the person's silhouette at depth ``z``
+    holds around ``seed`` (x, y: a point on the face, e.g. a small Haar box on a turned
+    face's eye and cheek), or None when it holds no head there.
+
+    The silhouette is ``mask`` (bool foreground) within ``gate_m`` of ``z`` (``depth`` in
+    metres, same size), so wall that the mask holds round the head does not count. Its
+    8-connected part under the seed (within a quarter head width) gives the crown: its top
+    row over the columns within half a head width of the seed; the head, ``head_w`` wide
+    and ``aspect`` times as tall, hangs from it. Its centre column is the median middle of
+    the part's rows in the head's upper 60 % (within half a head width of the seed). A
+    head is refused when the crown lies below the seed or more than one head height above
+    it, when the part reaches the top of the searched window (1.5 head heights above the
+    seed: a blob of wall at the head's depth), or when those rows are wider than
+    ``max_width`` or narrower than ``min_width`` head widths (a wall blob; a hand or an
+    arm's edge)."""
+    import cv2
+
+    H, W = mask.shape
+    sx, sy = float(seed[0]), float(seed[1])
+    hh = head_w * aspect
+    x0, x1 = int(max(0, math.floor(sx - 1.5 * head_w))), int(min(W, math.ceil(sx + 1.5 * head_w) + 1))
+    y0, y1 = int(max(0, math.floor(sy - 1.5 * hh))), int(min(H, math.ceil(sy + 0.5 * hh) + 1))
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    with np.errstate(invalid="ignore"):
+        m = mask[y0:y1, x0:x1] & (np.abs(depth[y0:y1, x0:x1] - z) <= gate_m)
+    n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
+    if n < 2:
+        return None
+    r = max(1, int(round(0.25 * head_w)))
+    ix, iy = int(round(sx)) - x0, int(round(sy)) - y0
+    near = lab[max(0, iy - r):iy + r + 1, max(0, ix - r):ix + r + 1]
+    near = near[near > 0]
+    if near.size == 0:
+        return None
+    part = lab == int(np.bincount(near).argmax())
+    c0, c1 = max(0, ix - int(round(0.5 * head_w))), ix + int(round(0.5 * head_w)) + 1
+    rows = np.flatnonzero(part[:, c0:c1].any(axis=1))
+    top = int(rows[0])
+    if (top == 0 and y0 > 0) or top > iy or iy - top > hh:
+        return None
+    band = part[top:top + max(1, int(round(0.6 * hh)))]
+    have = band.any(axis=1)
+    left = np.argmax(band, axis=1)[have]
+    right = band.shape[1] - 1 - np.argmax(band[:, ::-1], axis=1)[have]
+    width = float(np.median(right - left + 1))
+    if not min_width * head_w <= width <= max_width * head_w:
+        return None
+    cx = float(np.median((left + right) / 2.0)) + x0
+    cx = float(np.clip(cx, sx - 0.5 * head_w, sx + 0.5 * head_w))
+    return (cx, y0 + top + hh / 2.0, head_w / 2.0, hh / 2.0)

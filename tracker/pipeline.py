@@ -37,7 +37,7 @@ from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regio
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
 from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
-                   head_options, pick_recheck, recheck_region)
+                   head_options, pick_recheck, recheck_region, silhouette_head)
 from .histogram import HistogramOptions, bin_image, colour_index
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
@@ -103,11 +103,29 @@ class TrackerOptions:
     # profile boxes, the head's size from depth, the periodic Haar re-check of the head box
     head_box: HeadBoxOptions = field(default_factory=HeadBoxOptions)
     face_width_m: tuple[float, float] = (0.08, 0.30)  # plausible face box widths (with depth)
+    #: (with depth, on the foreground) a detection narrower than a face (face_width_m) but
+    #: at least this wide (m) is a face *part*: a turned face's eye and cheek (the studio's
+    #: three-quarter walk-in: only 27-29 px boxes on a 68 px head for 30 frames). It counts
+    #: only where the silhouette at its depth holds a head round it
+    #: (tracker.head.silhouette_head: the crown, a head's width, its depth) and the head box
+    #: is then the silhouette's (0: no parts). Measured (same tree, same process): RGB-D
+    #: lights seed 7 head 92.7 -> 100 %, acquisition 32 -> 5 frames; no phantom head
+    face_part_m: float = 0.04
+    #: ...parts at the same head within face_part_window frames that start it (2: the
+    #: studio's part detections come in every few frames only, acquisition 30 frames)
+    face_part_sightings: int = 1
+    face_part_window: int = 4
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
     head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head
     head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face
     head_top_min_area: float = 4.0  # ...which must then be a person's size (face areas)  # a face must be this much nearer than beside the head
+    #: where a head particle looks for person above its box (the on-top term): rows this many
+    #: box half-heights above its centre (1: its top edge). A box is a little shorter or
+    #: taller than the head (hair, framing); probes just above its edge push a short box up
+    #: onto the wall by the difference (the studio's RGB-D heads: 2 px up on every scenario)
+    #: (session 4: 1.4/1.6 gave RGB-D cross 4.24 -> 3.94 px but fast 3.28 -> 4.66: kept)
+    head_top_rows: tuple[float, float] = (1.15, 1.3)
     skin_refresh: int = 0  # frames between re-learning the skin colours from the face (0: never)
     skin_refresh_min: float = 0.7  # ...while the head matches at least this well
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
@@ -262,6 +280,7 @@ class Tracker:
         self._skin_lut: np.ndarray | None = None
         self._pending: list[FaceDetection] = []
         self._pending_crops: list[np.ndarray | None] = []
+        self._parts: list[tuple[int, FaceDetection]] = []  # (frame, face part) found lately
         self._since_detect = 10 ** 6
         self._recover_left = 0
         self._last_head: tuple[float, float, float, float] | None = None  # work px box
@@ -522,7 +541,7 @@ class Tracker:
             # the head is the top of the person: foreground just above a particle's box (in its
             # central columns) costs weight
             xs = c[:, :1] + half[:, :1] * np.array([[-0.5, -0.25, 0.0, 0.25, 0.5]])
-            ys = c[:, 1:2] - half[:, 1:2] * np.array([[1.15, 1.3, 1.15, 1.3, 1.15]])
+            ys = c[:, 1:2] - half[:, 1:2] * rows
             xi = np.clip(np.rint(xs).astype(np.intp), 0, W - 1)
             yi = np.rint(ys).astype(np.intp)
             inside = yi >= 0
@@ -532,6 +551,8 @@ class Tracker:
 
         hbo = o.head_box
         zh = self.head.state.depth
+        r0, r1 = o.head_top_rows
+        rows = np.array([[r0, r1, r0, r1, r0]])
         support = None
         if depth_w is not None and zh is not None and o.head.use_depth \
                 and hbo.support_weight > 0:
@@ -602,12 +623,16 @@ class Tracker:
         fo = o.face
         fx = self.calibration.fx
         lo_w, hi_w = fo.min_face_frac * self.W, fo.max_face_frac * self.W
+        parts = o.face_part_m > 0 and fg_ready and fg_w is not None and depth_w is not None
         if fg_ready and fg_w is not None:
             bx, by, bw, bh = cv2.boundingRect(fg_w.view(np.uint8))
             ref = (max(0, int(bx * inv) - 8), max(0, int(by * inv) - 8),
                    min(self.W, int((bx + bw) * inv) + 8), min(self.H, int((by + bh) * inv) + 8))
-            bands = search_regions(fg_w, inv, depth_w, fx, o.face_width_m, o.head_top_margin,
-                                   lo_w, hi_w, fo.region_pad)
+            widths = ((min(o.face_part_m, o.face_width_m[0]), o.face_width_m[1]) if parts
+                      else o.face_width_m)
+            bands = search_regions(fg_w, inv, depth_w, fx, widths, o.head_top_margin,
+                                   min(lo_w, fo.min_part_frac * self.W) if parts else lo_w,
+                                   hi_w, fo.region_pad)
             regions = [Region(ref[0], ref[1], min(ref[2], max(b.x1 for b in bands)),
                               min(ref[3], max(b.y1 for b in bands)),
                               min(b.min_w for b in bands), max(b.max_w for b in bands),
@@ -625,14 +650,19 @@ class Tracker:
         profile = (o.use_profile and (recovering or fg_ready)
                    and self._frames % fo.profile_every == 0)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
-                                         use_profile=profile)
+                                         use_profile=profile, parts=parts)
         if depth_w is not None:
             # a human face's physical size; and while no background is known (the whole frame
             # is searched) a real head stands out in depth from what is beside it
-            dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready)]
+            dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
+                                                        part=parts)]
         self._fg_components = None
-        if fg_ready and fg_w is not None:  # ...and is the top of an upright person
-            dets = [d for d in dets if self._on_top(d, fg_w, depth_w)]
+        if parts:  # a face part counts only inside a head the silhouette holds round it
+            dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
+                    if d is not None]
+        if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
+            # part's head is, by silhouette_head's own test at the head's depth)
+            dets = [d for d in dets if d.head is not None or self._on_top(d, fg_w, depth_w)]
         if not dets:
             self._pending = []
             return
@@ -648,6 +678,8 @@ class Tracker:
             self._pending = []
             return
         d = dets[0]
+        if d.head is not None and not self._part_confirmed(d):
+            return  # a face part not yet seen face_part_sightings times there
         if self._pending:
             p = self._pending[-1]
             ratio = d.box[2] / max(p.box[2], 1e-9)
@@ -728,10 +760,53 @@ class Tracker:
         return top_ok(cv2.connectedComponentsWithStats(near.view(np.uint8), connectivity=8),
                       person_size=True)
 
-    def _stands_out(self, det: FaceDetection, depth_w: np.ndarray, relief: bool = True) -> bool:
+    def _frame_part(self, det: FaceDetection, fg_w: np.ndarray,
+                    depth_w: np.ndarray) -> FaceDetection | None:
+        """``det`` itself when it is a face's size at its depth; a face part (narrower than
+        ``face_width_m``) with the head box the silhouette at its depth holds round it
+        (:func:`tracker.head.silhouette_head`, the metric head width, the frontal head
+        box's aspect), or None when it holds no head there."""
+        from .target import box_depths
+
+        s, o = self.scale, self.options
+        x, y, w, h = (v * s for v in det.box)
+        zz = box_depths(depth_w, np.array([[x + w / 2, y + h / 2]]), np.array([[w / 2, h / 2]]),
+                        o.head.depth_grid, o.head.depth_core, o.head.depth_quantile)[0]
+        if not np.isfinite(zz):
+            return det  # no depth to tell a part from a face (_stands_out lets it pass too)
+        z = float(zz)
+        if det.box[2] * z / self.calibration.fx >= o.face_width_m[0]:
+            return det
+        hb = o.head_box
+        head_w = hb.head_width_m * self.calibration.fx * s / (z + hb.centre_behind_m)
+        got = silhouette_head(fg_w, depth_w, z, (x + w / 2, y + h / 2), head_w,
+                              o.head_box_h / o.head_box_w, o.head_top_depth_m)
+        if got is None:
+            return None
+        return replace(det, head=tuple(float(v) / s for v in got))
+
+    def _part_confirmed(self, det: FaceDetection) -> bool:
+        """Remember the face part ``det``; True when ``face_part_sightings`` - 1 others were
+        found within the last ``face_part_window`` frames whose heads lie within a quarter
+        head width of its head and are of a similar width (``confirm_size_ratio``)."""
+        o = self.options
+        recent = [(f, p) for f, p in self._parts if self._frames - f <= o.face_part_window]
+        self._parts = recent + [(self._frames, det)]
+        cx, cy, hw, _ = det.head
+        same = 0
+        for _, p in recent:
+            px, py, pw, _ = p.head
+            ratio = max(hw, pw) / max(min(hw, pw), 1e-9)
+            same += (math.hypot(cx - px, cy - py) <= 0.5 * hw
+                     and ratio <= o.face.confirm_size_ratio)
+        return same + 1 >= o.face_part_sightings
+
+    def _stands_out(self, det: FaceDetection, depth_w: np.ndarray, relief: bool = True,
+                    part: bool = False) -> bool:
         """True unless depth shows the face flush with its surroundings (a picture, a poster):
         the face's median depth must be nearer than the farther of the two regions beside the
-        head by ``head_relief_m``; without depth there (holes) the face passes."""
+        head by ``head_relief_m``; without depth there (holes) the face passes. ``part``:
+        a face part (down to ``face_part_m`` wide) passes the physical size test too."""
         s = self.scale
         x, y, w, h = (v * s for v in det.box)
         H, W = depth_w.shape
@@ -755,6 +830,8 @@ class Tracker:
             return False
         width_m = det.box[2] * face / self.calibration.fx  # a human face's physical size
         lo, hi = self.options.face_width_m
+        if part:
+            lo = min(lo, self.options.face_part_m)
         return lo <= width_m <= hi
 
     @staticmethod
@@ -767,7 +844,10 @@ class Tracker:
         return cv2.resize(g, (16, 16), interpolation=cv2.INTER_AREA).astype(np.float32)
 
     def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
-        cx, cy, hw, hh = self._head_box_for(det, depth_w)
+        if det.head is not None:  # a face part: the head box the silhouette holds
+            cx, cy, hw, hh = (v * self.scale for v in det.head)
+        else:
+            cx, cy, hw, hh = self._head_box_for(det, depth_w)
         centre, half = (cx, cy), (hw, hh)
         if not self.head.init(bins, centre, half, depth_w):
             return

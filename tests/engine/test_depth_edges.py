@@ -110,17 +110,18 @@ def test_edge_check_drops_nothing_where_both_sides_look_alike():
 
 
 def test_edge_check_drops_the_wall_coloured_band_of_a_fattened_disparity():
-    """A dark near square whose disparity spills 4 px onto a bright wall: the band goes to NaN,
-    the square keeps its disparity."""
+    """A dark near square whose disparity spills ``edge_reach`` px onto a bright wall: the band
+    goes to NaN, the square keeps its disparity."""
     rng = np.random.default_rng(6)
     h, w = 120, 160
+    reach = StereoOptions().edge_reach
     grey = np.clip(rng.normal(180, 4, (h, w)), 0, 255)
     grey[30:90, 60:110] = np.clip(rng.normal(60, 15, (60, 50)), 0, 255)
     grey = grey.astype(np.uint8)
     d = np.full((h, w), 8.0, np.float32)
-    d[30:90, 56:110] = 20.0  # fattened by 4 px on the left
+    d[30:90, 60 - reach:110] = 20.0  # fattened by `reach` px on the left
     out = _check(d, grey)
-    band = np.isnan(out[30:90, 56:60])
+    band = np.isnan(out[30:90, 60 - reach:60])
     assert band.mean() > 0.9
     assert np.isfinite(out[30:90, 60:110]).mean() > 0.98
     assert np.isfinite(out[:, :50]).all()  # the wall far away is untouched

@@ -106,7 +106,13 @@ class BodyOptions:
     # fig. 4.1: head centre 0.935 H (vertex 1.0, chin 0.870), shoulder 0.818 H, hip 0.530 H;
     # biacromial breadth about 0.23 H (ANSUR), glenohumeral centres ~1.5 cm inside the acromia.
     stature_m: float = 1.70  # a sex-averaged adult; the arms are learned per person
-    shoulder_drop_h: float = 0.117  # head centre -> shoulder joints, down
+    # head centre -> shoulder joints, down: Drillis & Contini's shoulder (0.818 H) is the
+    # acromion's height; the glenohumeral centre lies below it (anatomy: 2-5 cm), taken as
+    # 1.8 cm (0.0106 H): 0.117 + 0.0106 H. Measured (session 4, recorded tracker inputs):
+    # shoulders on the real Kinect recording's person mask 82/84 -> 98/99 % of frames, the
+    # studio's shoulder error lower on 22 of 24 scenario/kind/seed runs (3.5 cm below the
+    # acromion: shoulders alike, but elbows up to 5 cm worse)
+    shoulder_drop_h: float = 0.1276
     shoulder_half_h: float = 0.106  # body midline -> each shoulder joint
     torso_drop_h: float = 0.261  # head centre -> torso point (mid-trunk, halfway shoulder-hip)
     torso_behind_m: float = 0.11  # torso point behind the chest's surface (half a chest depth)
@@ -159,7 +165,8 @@ class BodyOptions:
     shoulder_midline: bool = True  # the shoulders centred on the silhouette, not the face
     shoulder_mid_h: float = 0.05  # the trunk's midline at most this from the head's column
     # a trunk whose silhouette is at least this share of the frontal breadth is not turned:
-    # the head's column then lies head_inside_m inside each shoulder
+    # the head's column must then lie head_inside_m inside each shoulder (else the
+    # silhouette is not used)
     frontal_width: float = 0.7
     head_inside_m: float = 0.02
     torso_on_midline: bool = True  # the torso point on that midline too
@@ -827,12 +834,14 @@ class BodyModel:
         lo = o.min_shoulder_half * half
         hl = min(max(re - mid - o.deltoid_m, lo), half)
         hr = min(max(le + mid - o.deltoid_m, lo), half)
-        if re_seen + le_seen >= o.frontal_width * 2 * out_max:
-            # a trunk seen broad (not turned) has the neck between the shoulders: the head's
+        if re_seen + le_seen >= o.frontal_width * 2 * out_max \
+                and not o.head_inside_m - hl <= mid <= hr - o.head_inside_m:
+            # a trunk seen broad (not turned) has the neck between the shoulders, the head's
             # column at least head_inside_m inside each (in profile the face the head tracker
-            # follows is ahead of both shoulders, and this does not hold)
-            a, b = o.head_inside_m - hl, hr - o.head_inside_m
-            mid = min(max(mid, a), b) if a <= b else 0.5 * (a + b)
+            # follows is ahead of both, and this does not hold): a broad silhouette that puts
+            # the head outside is not this head's trunk (another part of the person, a wrong
+            # head point); the proportions are used
+            return None
         return mid, {"left": hl, "right": hr}
 
     # ------------------------------------------------------------------ elbows

@@ -131,7 +131,8 @@ def test_real_recording_shoulders_on_the_person_as_they_turn(shared_data):
     width around the face's column 73 / 62 % in session 2, 59 / 60 % since the head box is
     framed from the detection's size (6b1902d); session 4: centred on the silhouette's
     midline, and from the depth layer while no foreground is learned yet (the person is there
-    from frame 0): 80 / 82 %); the torso on nearly all (96 %)."""
+    from frame 0): 82 / 84 %; with the joints 1.8 cm below the acromion's height: 98 / 99 %);
+    the torso on nearly all (96 %: the mask ends at row 463, above the torso on 4 frames)."""
     import cv2
     from dataclasses import replace
 
@@ -159,7 +160,7 @@ def test_real_recording_shoulders_on_the_person_as_they_turn(shared_data):
         assert 0.3 < t[1] - hd[1] < 0.6  # the torso under the head, metric
     assert n >= 90
     frac = on / n
-    assert frac[0] >= 0.75 and frac[1] >= 0.75 and frac[2] >= 0.95, frac
+    assert frac[0] >= 0.9 and frac[1] >= 0.9 and frac[2] >= 0.95, frac
 
 
 def test_real_one_camera_head_distance_from_the_silhouette(shared_data):

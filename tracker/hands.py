@@ -78,8 +78,11 @@ class HandFinderOptions:
     # with depth, skin farther than reach_m in 3D from the nearer shoulder is no hand of this
     # person (a standing person's legs, a second person beside): an adult's shoulder to hand
     # centre is 0.35 statures (0.6 m at 1.70 m, 0.68 m at 1.95 m), plus half a hand and the
-    # shoulder's own error; the shoulders lie at the head's depth. 0: off
-    reach_m: float = 0.8
+    # shoulder's own error; the shoulders lie at the head's depth. 0: off.
+    # Off by default: 0.8 is the tested value, but on stereo `skin` (seed 7) it removed the
+    # person's own hands (L/R 83/64 -> 41/16 %: stereo depth and the shoulders' image points
+    # from face widths are not good to a few cm); RGB-D unchanged (seeds 7, 12)
+    reach_m: float = 0.0
     # the neck below the face is skin at the head's depth: this much (face heights) below the
     # chin and this wide (face widths) is removed with the face
     neck_below: float = 1.0
@@ -133,6 +136,7 @@ class HandFinderOptions:
     # frames between checks of uncrossed hands' names by their forearms (both forearms
     # leading to the other side's elbow: the names are swapped); 0: never
     arm_check_every: int = 5
+    arm_wrong_checks: int = 3  # ...at this many checks in a row
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -236,16 +240,24 @@ class HandFinder:
 
     def _zone_front(self, zone: np.ndarray, depth: np.ndarray, head_depth: float,
                     box: tuple[float, float, float, float], clear: bool,
-                    fg: np.ndarray | None) -> tuple[np.ndarray, float]:
+                    fg: np.ndarray | None,
+                    bounds: tuple[int, int, int, int] | None = None) -> tuple[np.ndarray, float]:
         """The zone's pixels nearer than the face's learned surface (a hand in front of it),
-        and the reference depth used; learns the surface first when ``clear``."""
+        and the reference depth used; learns the surface first when ``clear``. ``bounds`` =
+        (x0, y0, x1, y1): where the zone lies (the work is done on that crop)."""
         o = self.options
         cols, rows = o.template_cells
         if self.zone_depth is None:
             self.zone_depth = np.zeros((rows, cols))
             self.zone_known = np.zeros((rows, cols), bool)
         bx0, by0, bx1, by1 = box
-        ys, xs = np.nonzero(zone)
+        H, W = zone.shape
+        r = max(1, o.template_open)  # a margin: the opening near the crop's edge is unchanged
+        zx0, zy0, zx1, zy1 = bounds if bounds is not None else (0, 0, W, H)
+        zx0, zy0 = max(0, zx0 - r), max(0, zy0 - r)
+        zx1, zy1 = min(W, zx1 + r), min(H, zy1 + r)
+        ys, xs = np.nonzero(zone[zy0:zy1, zx0:zx1])
+        ys, xs = ys + zy0, xs + zx0
         z = depth[ys, xs]
         ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
         iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
@@ -291,7 +303,9 @@ class HandFinder:
             import cv2
 
             k = np.ones((o.template_open, o.template_open), np.uint8)
-            out = cv2.morphologyEx(out.view(np.uint8), cv2.MORPH_OPEN, k).view(bool)
+            crop = np.ascontiguousarray(out[zy0:zy1, zx0:zx1])
+            out[zy0:zy1, zx0:zx1] = cv2.morphologyEx(crop.view(np.uint8), cv2.MORPH_OPEN,
+                                                     k).view(bool)
         return out, ref
 
     def _zone_stick(self, zone: np.ndarray, m: np.ndarray,
@@ -434,8 +448,9 @@ class HandFinder:
                 not (box[0] - gx <= hx <= box[2] + gx and box[1] - gy <= hy <= box[3] + gy)
                 for hx, hy in hands)
             if use_depth and o.face_template:
-                front, head_depth = self._zone_front(zone, depth, head_depth, box, clear,
-                                                     foreground)
+                front, head_depth = self._zone_front(
+                    zone, depth, head_depth, box, clear, foreground,
+                    (min(x0, nx0), y0, max(x1, nx1), max(y1, ny1)))
                 zone &= ~front
             elif use_depth:
                 with np.errstate(invalid="ignore"):
@@ -444,23 +459,30 @@ class HandFinder:
                 zone &= ~self._zone_stick(zone, m, box, clear)
             m &= ~zone
         if depth is not None and head_depth is not None and depth.shape == m.shape:
+            # on the skin pixels only (a few % of the image), one list for all three rules
+            ys, xs = np.nonzero(m)
+            z = depth[ys, xs]
             with np.errstate(invalid="ignore"):
-                m &= ~(depth > head_depth + self.options.behind_m)  # NaN (a hole) stays
+                drop = z > head_depth + self.options.behind_m  # NaN (a hole) stays
             if self.options.reach_m > 0 and shoulders and camera is not None:
-                m &= ~beyond_reach(m, depth, head_depth, shoulders, camera,
-                                   self.options.reach_m)
-            if self.options.min_depth_share > 0 and m.any():
+                drop |= _far_points(xs, ys, z, head_depth, shoulders, camera,
+                                    self.options.reach_m)
+            if drop.any():
+                m[ys[drop], xs[drop]] = False
+                keep = ~drop
+                ys, xs, z = ys[keep], xs[keep], z[keep]
+            if self.options.min_depth_share > 0 and xs.size:
                 import cv2
 
                 n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
-                lab = lab.ravel()
-                on = lab > 0
-                total = np.bincount(lab[on], minlength=n)
-                valid = np.bincount(lab[on & np.isfinite(depth.ravel())], minlength=n)
+                reg = lab[ys, xs]
+                total = np.bincount(reg, minlength=n)
+                valid = np.bincount(reg[np.isfinite(z)], minlength=n)
                 bad = valid < self.options.min_depth_share * total
                 bad[0] = False
                 if bad.any():
-                    m &= ~bad[lab].reshape(m.shape)
+                    drop = bad[reg]
+                    m[ys[drop], xs[drop]] = False
         self.last_mask = m
         return m
 
@@ -683,21 +705,27 @@ def beyond_reach(m: np.ndarray, depth: np.ndarray, head_depth: float,
     """The pixels of mask ``m`` whose 3D point (``depth``, pinhole ``camera`` = (f, cx, cy))
     lies farther than ``reach_m`` from every shoulder (image points at ``head_depth``). A pixel
     without depth is kept (the mask's depth-share rule judges its region)."""
-    f, cx, cy = camera
     out = np.zeros_like(m)
     ys, xs = np.nonzero(m)
+    far = _far_points(xs, ys, depth[ys, xs], head_depth, shoulders, camera, reach_m)
+    out[ys[far], xs[far]] = True
+    return out
+
+
+def _far_points(xs: np.ndarray, ys: np.ndarray, z: np.ndarray, head_depth: float,
+                shoulders: dict[str, tuple[float, float]], camera: tuple[float, float, float],
+                reach_m: float) -> np.ndarray:
+    """:func:`beyond_reach` for pixels given as coordinate lists with their depths ``z``."""
+    f, cx, cy = camera
     if xs.size == 0 or not shoulders:
-        return out
-    z = depth[ys, xs]
+        return np.zeros(xs.shape, bool)
     X, Y = (xs - cx) * z / f, (ys - cy) * z / f
     best = np.full(xs.shape, np.inf)
     for su, sv in shoulders.values():
         sx, sy = (su - cx) * head_depth / f, (sv - cy) * head_depth / f
         best = np.minimum(best, (X - sx) ** 2 + (Y - sy) ** 2 + (z - head_depth) ** 2)
     with np.errstate(invalid="ignore"):
-        far = best > reach_m * reach_m  # NaN (no depth): False
-    out[ys[far], xs[far]] = True
-    return out
+        return best > reach_m * reach_m  # NaN (no depth): False
 
 
 #: what cv2.distanceTransform gives where no zero pixel exists at all (FLT_MAX)

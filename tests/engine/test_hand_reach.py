@@ -57,7 +57,7 @@ def test_skin_out_of_arms_reach_is_no_hand_of_this_person(rng):
     other = draw_blob(img, (190 + 1.1 * f / 1.5, 120), (8, 10), SKIN, rng, fg, depth, 1.5)
     skin = SkinModel.from_face(img, FACE)
 
-    def mask(options=None):
+    def mask(options=HandFinderOptions(reach_m=0.8)):
         return HandFinder(options).skin_mask(skin.lut(5), colour_index(img, 5), fg, FACE,
                                              depth=depth, head_depth=1.5, shoulders=SH,
                                              camera=CAM)
@@ -65,7 +65,7 @@ def test_skin_out_of_arms_reach_is_no_hand_of_this_person(rng):
     m = mask()
     assert m[hand].mean() > 0.8
     assert m[feet].mean() < 0.05 and m[other].mean() < 0.05
-    m = mask(HandFinderOptions(reach_m=0.0))  # off: they come back
+    m = mask(HandFinderOptions())  # off (the default): they come back
     assert m[feet].mean() > 0.8 and m[other].mean() > 0.8
 
 

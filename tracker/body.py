@@ -274,6 +274,14 @@ class BodyOptions:
                      "head_rows_quantile"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"BodyOptions.{name} lies in [0, 1]")
+        if self.trunk_half_w_h <= 0 or self.trunk_half_h_h <= 0 or self.trunk_layer_m <= 0 \
+                or self.trunk_front_m <= 0 or self.shoulder_mid_h < 0 \
+                or self.silhouette_gap_m < 0 or self.silhouette_front_m < 0 \
+                or self.frontal_width <= 0 or self.head_inside_m < 0 \
+                or self.shoulder_band_up_h < 0:
+            raise ValueError("BodyOptions: the trunk box, layer and front > 0; shoulder_mid_h, "
+                             "silhouette_gap_m, silhouette_front_m, head_inside_m and "
+                             "shoulder_band_up_h >= 0; frontal_width > 0")
         if self.hand_reach_clamp < 0 or not 0 < self.hand_reach_confidence <= 1:
             raise ValueError("BodyOptions: hand_reach_clamp >= 0, hand_reach_confidence in "
                              "(0, 1]")

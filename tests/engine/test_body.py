@@ -82,7 +82,10 @@ def test_paper_model_is_the_face_size_one():
 @pytest.mark.parametrize("bad", [dict(arm_quantile=0.0), dict(arm_max_growth=0.9),
                                  dict(arm_min_factor=1.2), dict(chest_quantile=1.5),
                                  dict(elbow_prior_weight=0.7, elbow_smooth_weight=0.5),
-                                 dict(out_of_reach=-1.0), dict(stature_m=0.0)])
+                                 dict(out_of_reach=-1.0), dict(stature_m=0.0),
+                                 dict(trunk_half_h_h=0.0), dict(trunk_front_m=-0.1),
+                                 dict(silhouette_gap_m=-0.01), dict(frontal_width=0.0),
+                                 dict(hand_reach_clamp=-1.0), dict(hand_reach_confidence=0.0)])
 def test_options_validated(bad):
     with pytest.raises(ValueError):
         BodyOptions(**bad)

@@ -109,15 +109,18 @@ class HandFinderOptions:
     # (when the count falls to 1 the one cluster holds every region: a hand and specks of
     # skin colour between the legs, and its far end was a speck)
     region_candidates: bool = True
-    # a skin region holding both tracked hands (within two_hand_gate hand half-sides of its
-    # bounding box) gives a hand point at each of its arm's ends away from the shoulders
+    # a skin region holding both tracked hands (their predictions within two_hand_gate hand
+    # half-sides of its pixels) gives a hand point at each of its arm's ends away from the
+    # shoulders
     # (arm_ends) instead of one far end
     two_hand_ends: bool = True
     two_hand_gate: float = 1.0
     two_hand_branch: float = 0.7  # a hand's own branch, in hand lengths (arm_ends)
     two_hand_shoulders: bool = False  # ...and only both arms bare up to the shoulders
-    # ...and without two such ends no hand point at all (the hands are over each other)
-    two_hand_blind: bool = True
+    # ...and without two such ends no hand point at all (the hands are over each other; off:
+    # a tracker wrongly on the other hand's arm then blinded both, cross walk-in; measured
+    # over cross RGB-D/stereo seeds 7/11: mean hand 51.5 % on, 55.2 % off)
+    two_hand_blind: bool = False
     # which arm a hand is on, from its bare forearm (arm_side): the elbow is put arm_reach
     # hand lengths (tip_length boxes) from the hand along the forearm seen 1-2 hand lengths
     # from it (half a hand plus the forearm: ~35 cm; a hand length is 1.2 boxes of 0.9 face
@@ -128,6 +131,7 @@ class HandFinderOptions:
     arm_reach: float = 2.5
     arm_margin: float = 0.5
     arm_coherence: float = 0.8  # ...from a forearm seen in one direction (arm_side)
+    arm_thin: float = 0.3  # ...and a sleeve no wider (robust std across, hand lengths)
     # with depth, a sleeved forearm is the foreground more than arm_front_m in front of the
     # chest's surface (the arm_chest_quantile of the foreground's depths in the clothing's
     # chest box: the surface behind hands held there; a forearm is 6-8 cm thick); 0: skin only
@@ -136,7 +140,7 @@ class HandFinderOptions:
     # frames between checks of uncrossed hands' names by their forearms (both forearms
     # leading to the other side's elbow: the names are swapped); 0: never
     arm_check_every: int = 5
-    arm_wrong_checks: int = 3  # ...at this many checks in a row
+    arm_wrong_checks: int = 1  # ...at this many checks in a row
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -186,6 +190,7 @@ class HandFinderOptions:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \
                 or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1 \
+                or self.arm_thin <= 0 \
                 or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
                 or self.arm_check_every < 0:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
@@ -543,10 +548,9 @@ class HandFinder:
                 continue
             yy, xx = np.nonzero(lab[y:y + h, x:x + w] == i)
             pts = np.stack([xx + x, yy + y], axis=1).astype(np.float64)
-            g = self.options.two_hand_gate * hand_half
             if self.options.two_hand_ends and len(hands) >= 2 and shoulders and sum(
-                    x - g <= hx <= x + w + g and y - g <= hy <= y + h + g
-                    for hx, hy in hands) >= 2:
+                    _on_region(lab, i, hp, self.options.two_hand_gate * hand_half)
+                    for hp in hands) >= 2:
                 ends = arm_ends(pts, length, shoulders,
                                 min_branch=self.options.two_hand_branch,
                                 both_shoulders=self.options.two_hand_shoulders)
@@ -598,16 +602,19 @@ class HandFinder:
     def arm_side(self, point: tuple[float, float], hand_half: float, midline_x: float,
                  arms: np.ndarray | None = None) -> int:
         """+1: the hand at ``point`` is on the person's left arm, -1: the right, 0: unknown
-        (:func:`arm_side` on the last skin mask, with the sleeved ``arms`` of
-        :meth:`arm_mask` if given; no forearm to see, no evidence)."""
-        if not self.options.arm_sides or self.last_mask is None:
+        (:func:`arm_side` on the last skin mask; if that does not tell, with the sleeved
+        ``arms`` of :meth:`arm_mask` too, where the forearm must then be thin: stereo's depth
+        spreads round hands held together into a blob in front of the chest)."""
+        o = self.options
+        if not o.arm_sides or self.last_mask is None:
             return 0
-        length = self.options.tip_length * 2 * hand_half
-        m = self.last_mask if arms is None or arms.shape != self.last_mask.shape \
-            else self.last_mask | arms
-        return arm_side(m, point, length, midline_x,
-                        self.options.arm_reach * length, self.options.arm_margin * hand_half,
-                        self.options.arm_coherence)
+        length = o.tip_length * 2 * hand_half
+        args = (length, midline_x, o.arm_reach * length, o.arm_margin * hand_half,
+                o.arm_coherence)
+        side = arm_side(self.last_mask, point, *args)
+        if side or arms is None or arms.shape != self.last_mask.shape:
+            return side
+        return arm_side(self.last_mask | arms, point, *args, o.arm_thin)
 
     def _tip(self, points: np.ndarray, centre: tuple[float, float], hand_half: float,
              shoulders: dict[str, tuple[float, float]]) -> tuple[float, float]:
@@ -777,6 +784,15 @@ def palm_centre(mask: np.ndarray, centre: tuple[float, float], half: float,
     return (float(x0 + np.sum(xs * w) / w.sum()), float(y0 + np.sum(ys * w) / w.sum()))
 
 
+def _on_region(labels: np.ndarray, i: int, point: tuple[float, float], r: float) -> bool:
+    """True when region ``i`` of the label image has a pixel within ``r`` (a square) of
+    ``point``."""
+    H, W = labels.shape
+    x0, x1 = int(max(0, point[0] - r)), int(min(W, point[0] + r + 1))
+    y0, y1 = int(max(0, point[1] - r)), int(min(H, point[1] + r + 1))
+    return x1 > x0 and y1 > y0 and bool((labels[y0:y1, x0:x1] == i).any())
+
+
 def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float, float]],
              max_ends: int = 6, min_branch: float = 0.7, attach: float = 1.5,
              both_shoulders: bool = False) -> list[tuple[float, float]]:
@@ -842,7 +858,8 @@ def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float
 
 
 def arm_side(mask: np.ndarray, point: tuple[float, float], length: float, midline_x: float,
-             reach: float, margin: float, coherence: float = 0.8) -> int:
+             reach: float, margin: float, coherence: float = 0.8,
+             thin: float = math.inf) -> int:
     """Which arm the hand at ``point`` (working pixels) is on, from its bare forearm in the
     skin ``mask``: +1 the person's left (its elbow is on the image's right of ``midline_x``
     by more than ``margin``), -1 the right, 0 unknown.
@@ -851,7 +868,9 @@ def arm_side(mask: np.ndarray, point: tuple[float, float], length: float, midlin
     is its part 1-2 hand ``length``s along the region from the hand, and the elbow is put
     ``reach`` from the hand in the forearm's direction; unknown unless that part lies in one
     direction (its mean offset from the hand at least ``coherence`` of its points' mean
-    distance: hands touching at the midline have both forearms there). Hands cross the
+    distance: hands touching at the midline have both forearms there) and is thin (its robust
+    spread across that direction at most ``thin`` hand lengths: a forearm, not a blob). Hands
+    cross the
     body's midline (arms crossed, signing); elbows hardly do, so this names a crossed hand
     where its image side does not. Unknown without a forearm of skin (long sleeves) or with
     the point off skin. Real signing hand positions (RWTH-BOSTON-104) with arms put on them:
@@ -888,6 +907,10 @@ def arm_side(mask: np.ndarray, point: tuple[float, float], length: float, midlin
     nf = float(np.hypot(f[0], f[1]))
     if nf < length / 2 or nf < coherence * float(np.mean(np.hypot(v[:, 0], v[:, 1]))):
         return 0  # no forearm in one direction (the other hand's arm is there too)
+    across = (v @ np.array([-f[1], f[0]])) / nf
+    # robust spread (MAD): the other arm crossing this forearm is a few outliers, a blob not
+    if 1.4826 * float(np.median(np.abs(across - np.median(across)))) > thin * length:
+        return 0  # a blob, not a forearm (stereo's depth spread round hands held together)
     ex = point[0] + f[0] / nf * reach
     return 1 if ex > midline_x + margin else -1 if ex < midline_x - margin else 0
 

@@ -1081,11 +1081,17 @@ class Tracker:
             self._pair_seen = True
         limit = (self.options.swap_frames if self._pair_seen
                  else self.options.swap_unseen_frames)
-        every = self.finder.options.arm_check_every
-        # uncrossed, but both forearms lead to the other side's elbow: named the wrong way
-        wrong = (not crossed and every > 0 and self._frames % every == 0
-                 and self._arms_agree(lh, rh) <= -2)
+        fo = self.finder.options
+        # uncrossed, but both forearms lead to the other side's elbow at arm_wrong_checks
+        # checks in a row: named the wrong way round
+        if not crossed and fo.arm_check_every > 0 and self._frames % fo.arm_check_every == 0:
+            self._arm_wrong = (getattr(self, "_arm_wrong", 0) + 1
+                               if self._arms_agree(lh, rh) <= -2 else 0)
+        elif crossed:
+            self._arm_wrong = 0
+        wrong = getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
         if self._crossed >= limit or wrong:
+            self._arm_wrong = 0
             lh.state, rh.state = rh.state, lh.state
             self._good = {"left_hand": self._good["right_hand"],
                           "right_hand": self._good["left_hand"]}

@@ -314,14 +314,21 @@ class HandFinder:
         return out, ref
 
     def _zone_stick(self, zone: np.ndarray, m: np.ndarray,
-                    box: tuple[float, float, float, float], clear: bool) -> np.ndarray:
+                    box: tuple[float, float, float, float], clear: bool,
+                    bounds: tuple[int, int, int, int] | None = None) -> np.ndarray:
         """(no depth) The zone's skin pixels in cells that held little skin while the zone was
         clear (a hand sticking out of the face's and neck's shape); learns the cells' skin
-        shares first when ``clear``."""
+        shares first when ``clear``. ``bounds`` = (x0, y0, x1, y1): where the zone lies."""
         o = self.options
         cols, rows = o.template_cells
         bx0, by0, bx1, by1 = box
-        ys, xs = np.nonzero(zone)
+        H, W = zone.shape
+        r = max(1, o.template_open)  # a margin: the opening near the crop's edge is unchanged
+        zx0, zy0, zx1, zy1 = bounds if bounds is not None else (0, 0, W, H)
+        zx0, zy0 = max(0, zx0 - r), max(0, zy0 - r)
+        zx1, zy1 = min(W, zx1 + r), min(H, zy1 + r)
+        ys, xs = np.nonzero(zone[zy0:zy1, zx0:zx1])
+        ys, xs = ys + zy0, xs + zx0
         ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
         iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
         cell = iy * cols + ix
@@ -346,7 +353,9 @@ class HandFinder:
             import cv2
 
             kk = np.ones((o.template_open, o.template_open), np.uint8)
-            out = cv2.morphologyEx(out.view(np.uint8), cv2.MORPH_OPEN, kk).view(bool)
+            crop = np.ascontiguousarray(out[zy0:zy1, zx0:zx1])
+            out[zy0:zy1, zx0:zx1] = cv2.morphologyEx(crop.view(np.uint8), cv2.MORPH_OPEN,
+                                                     kk).view(bool)
         return out
 
     def _coarse(self, index: np.ndarray, bits: int) -> np.ndarray:
@@ -413,6 +422,7 @@ class HandFinder:
         has_depth = depth is not None and head_depth is not None and depth.shape == m.shape
         if foreground is not None:
             m &= foreground
+        pix = None  # (ys, xs) of m's pixels once listed (kept in step with m)
         if head_box is not None and self.options.face_ratio > 0:
             bits = int(round(np.log2(skin_lut.size) / 3))
             self._learn_clothes(index, bits, foreground, head_box, hands,
@@ -430,6 +440,7 @@ class HandFinder:
                         with np.errstate(invalid="ignore"):
                             drop &= ~(depth[ys, xs] < min(zc) - self.options.clothes_front_m)
                     m[ys[drop], xs[drop]] = False
+                    pix = (ys[~drop], xs[~drop])
         if head_box is not None:
             o = self.options
             x, y, w, h = head_box
@@ -461,11 +472,16 @@ class HandFinder:
                 with np.errstate(invalid="ignore"):
                     zone &= ~(depth < head_depth - o.front_gap_m)
             elif o.skin_template:
-                zone &= ~self._zone_stick(zone, m, box, clear)
-            m &= ~zone
+                zone &= ~self._zone_stick(zone, m, box, clear,
+                                          (min(x0, nx0), y0, max(x1, nx1), max(y1, ny1)))
+            zx0, zx1, zy1 = min(x0, nx0), max(x1, nx1), max(y1, ny1)  # the zone's extent
+            m[y0:zy1, zx0:zx1] &= ~zone[y0:zy1, zx0:zx1]
+            if pix is not None and has_depth:  # (the list serves the depth rules below)
+                keep = ~zone[pix]
+                pix = (pix[0][keep], pix[1][keep])
         if depth is not None and head_depth is not None and depth.shape == m.shape:
             # on the skin pixels only (a few % of the image), one list for all three rules
-            ys, xs = np.nonzero(m)
+            ys, xs = pix if pix is not None else np.nonzero(m)
             z = depth[ys, xs]
             with np.errstate(invalid="ignore"):
                 drop = z > head_depth + self.options.behind_m  # NaN (a hole) stays

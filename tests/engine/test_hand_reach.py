@@ -139,3 +139,35 @@ def test_without_depth_a_hand_at_the_chin_sticks_out_of_the_learned_face_and_nec
     assert m[outside].mean() < 0.05
     with pytest.raises(ValueError):
         HandFinderOptions(skin_template_max=1.5)
+
+
+class _FakeHand:
+    def __init__(self, x, y, half=8.0):
+        self.state = type("S", (), {"estimate": np.array([x, y, 1, 1, 0, 0]), "depth": None})()
+        self._b = (x - half, y - half, 2 * half, 2 * half)
+
+    def box(self):
+        return self._b
+
+
+def test_without_depth_a_hand_box_on_skin_sticking_out_of_the_face_is_not_merged(rng):
+    from tracker.calib import Calibration
+    from tracker.histogram import HistogramOptions, bin_image
+    from tracker.pipeline import Tracker
+
+    tr = Tracker(Calibration.from_fov("mono", 320, 240, 60.0))
+    img = background(rng)
+    draw_blob(img, (160, 60), (18, 22), SKIN, rng)
+    bins = bin_image(img, HistogramOptions(), None, colour_index(img, 5))
+    assert tr.head.init(bins, (160.0, 60.0), (20.0, 24.0))
+    hb = (142.0, 38.0, 36.0, 44.0)
+    hand = _FakeHand(160.0, 96.0)  # at the chin: within the face zone
+    mask = np.zeros((240, 320), bool)
+    tr.finder.last_mask = mask
+    assert tr._on_face(hand, hb, None) == "merged"  # nothing learned, no skin: the face
+    tr.finder.zone_skin = np.zeros((12, 8))  # the zone's skin was learned...
+    assert tr._on_face(hand, hb, None) == "merged"  # ...but the box holds no skin
+    mask[90:102, 150:158] = True  # skin sticking out of the face's shape in the box
+    assert tr._on_face(hand, hb, None) == "front"
+    far = _FakeHand(260.0, 200.0)
+    assert tr._on_face(far, hb, None) == ""  # away from the face

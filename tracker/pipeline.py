@@ -115,6 +115,13 @@ class TrackerOptions:
     #: studio's part detections come in every few frames only, acquisition 30 frames)
     face_part_sightings: int = 1
     face_part_window: int = 4
+    #: while nobody is tracked, a search that found no face is not repeated on the frames
+    #: after it as long as no cell of the frame's 40x30 grey thumbnail has changed by this
+    #: many grey levels (the same image gives the same answer: an empty room, the furniture
+    #: searched before a background exists), for at most face_idle_max frames (0: always
+    #: search)
+    face_idle_change: float = 4.0
+    face_idle_max: int = 15
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
     head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head
@@ -282,6 +289,7 @@ class Tracker:
         self._pending_crops: list[np.ndarray | None] = []
         self._parts: list[tuple[int, FaceDetection]] = []  # (frame, face part) found lately
         self._since_detect = 10 ** 6
+        self._idle_thumb: np.ndarray | None = None  # the frame of the last fruitless search
         self._recover_left = 0
         self._last_head: tuple[float, float, float, float] | None = None  # work px box
         self._last_head_depth: float | None = None
@@ -610,9 +618,17 @@ class Tracker:
             if frac < o.min_foreground_frac:
                 self._pending = []
                 return
+        recovering = self.status == Status.RECOVERING and self._last_head is not None
+        thumb = None
+        if o.face_idle_change > 0 and not recovering:
+            thumb = cv2.resize(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY), (40, 30),
+                               interpolation=cv2.INTER_AREA).astype(np.float32)
+            if (self._idle_thumb is not None and self._since_detect < o.face_idle_max
+                    and float(np.abs(thumb - self._idle_thumb).max()) < o.face_idle_change):
+                return  # nothing changed since a search found nothing here
+        self._idle_thumb = None
         self._since_detect = 0
         inv = 1.0 / self.scale
-        recovering = self.status == Status.RECOVERING and self._last_head is not None
         # where a face can be (a search costs its area). On the foreground: its bounding box
         # (the place of every face on it), cut off below the lowest band where a face can be
         # (the upper parts of its blobs, search_regions) and kept to the face widths their
@@ -665,6 +681,7 @@ class Tracker:
             dets = [d for d in dets if d.head is not None or self._on_top(d, fg_w, depth_w)]
         if not dets:
             self._pending = []
+            self._idle_thumb = thumb
             return
         # one person: prefer the face nearest the last head (while recovering), else largest
         if recovering:

@@ -162,3 +162,37 @@ def test_studio_three_quarter_walk_in_is_acquired_within_30_frames():
     assert rep.phantom_heads == 0
     assert 0 <= rep.worst_acquisition <= 30
     assert rep.joints["head"].accuracy >= 0.98
+
+
+def test_a_search_that_found_nothing_is_not_repeated_on_the_same_image():
+    """While nobody is tracked, a fruitless face search is repeated only when the image has
+    changed (any cell of a 40x30 thumbnail by ``face_idle_change`` grey levels) or after
+    ``face_idle_max`` frames; with ``face_idle_change`` 0 every ``detect_every`` frames."""
+    from tracker.types import Frame
+
+    rng = np.random.default_rng(3)
+    colour = rng.integers(60, 200, (480, 640, 3)).astype(np.uint8)
+    colour = np.repeat(np.repeat(colour[::16, ::16], 16, 0), 16, 1)  # a textured room
+    depth = np.full((480, 640), 3000, np.uint16)
+    depth[150:400, 200:400] = 1500  # a sofa within the working range: searched
+    counts = {}
+    for name, kw in (("idle", {}), ("always", dict(face_idle_change=0.0))):
+        tr = _tracker(**kw)
+        n = [0]
+        orig = tr.face.process_regions
+
+        def counting(*a, _orig=orig, _n=n, **k):
+            _n[0] += 1
+            return _orig(*a, **k)
+
+        tr.face.process_regions = counting
+        for i in range(24):  # before the background is learned (30 frames)
+            c = colour.copy()
+            if i == 20:  # something moves: the next search comes at once
+                c[100:200, 100:200] = 255 - c[100:200, 100:200]
+            tr.process(Frame(i, i / 30.0, c, depth))
+        counts[name] = n[0]
+    o = _tracker().options
+    assert counts["always"] == len(range(0, 24, o.detect_every))
+    # frame 0, 15 (face_idle_max), 20 (changed), 23 (changed back, detect_every later)
+    assert counts["idle"] == 4

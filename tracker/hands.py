@@ -304,7 +304,8 @@ class HandFinder:
             front = z < surface
         out = np.zeros_like(zone)
         out[ys[front], xs[front]] = True
-        if o.template_open > 1:  # a hand is a blob: no slivers along the face's edges
+        if o.template_open > 1 and zx1 > zx0 and zy1 > zy0:  # a hand is a blob: no slivers
+            # along the face's edges (a zone wholly outside the image has no crop)
             import cv2
 
             k = np.ones((o.template_open, o.template_open), np.uint8)
@@ -349,7 +350,7 @@ class HandFinder:
         with np.errstate(invalid="ignore"):
             stick = on & (learned < o.skin_template_max)  # NaN (never seen): removed
         out[ys[stick], xs[stick]] = True
-        if o.template_open > 1:
+        if o.template_open > 1 and zx1 > zx0 and zy1 > zy0:
             import cv2
 
             kk = np.ones((o.template_open, o.template_open), np.uint8)

@@ -124,7 +124,10 @@ class TrackerOptions:
     face_idle_max: int = 15
     head_relief_m: float = 0.15
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
-    head_top_margin: float = 1.0  # foreground above a face beyond this (face heights): no head
+    head_top_margin: float = 1.0  # the face search's band: a face this far below a blob's top
+    face_top_margin: float = 0.8  # foreground above a face beyond this (face heights): no head
+    # (a Haar box's top is mid-forehead: the skull and hair reach ~0.3-0.55 face heights above
+    # it; a false box on the neck and chest has the whole face, ~0.95, above it)
     head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face
     head_top_min_area: float = 4.0  # ...which must then be a person's size (face areas)  # a face must be this much nearer than beside the head
     #: where a head particle looks for person above its box (the on-top term): rows this many
@@ -152,6 +155,8 @@ class TrackerOptions:
             raise ConfigError("tracker options: hold_frames >= 0, hold_confidence in [0, 1]")
         if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
             raise ConfigError("tracker options: exclusions lie in [0, 1]")
+        if not self.face_top_margin > 0 or not self.head_top_margin > 0:
+            raise ConfigError("tracker options: face_top_margin and head_top_margin must be > 0")
 
     @staticmethod
     def paper() -> "TrackerOptions":
@@ -731,7 +736,7 @@ class Tracker:
 
     def _on_top(self, det: FaceDetection, fg_w: np.ndarray, depth_w=None) -> bool:
         """True when the face is at the top of its foreground region: the person region it lies
-        on reaches no more than ``head_top_margin`` face heights above it (hair). The paper's
+        on reaches no more than ``face_top_margin`` face heights above it (hair). The paper's
         upright person has the head on top; a face-like pattern on an arm or the chest has
         the rest of the person above it. With depth, a face that fails this is still taken
         when the foreground within ``head_top_depth_m`` of its depth passes it and is a
@@ -752,7 +757,7 @@ class Tracker:
                 return not person_size
             comp = int(np.bincount(ids).argmax())
             top = stats[comp, cv2.CC_STAT_TOP]
-            ok = y - top <= o.head_top_margin * h
+            ok = y - top <= o.face_top_margin * h
             if person_size:
                 bottom = top + stats[comp, cv2.CC_STAT_HEIGHT]
                 ok = ok and stats[comp, cv2.CC_STAT_AREA] >= o.head_top_min_area * w * h \

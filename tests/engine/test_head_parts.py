@@ -196,3 +196,36 @@ def test_a_search_that_found_nothing_is_not_repeated_on_the_same_image():
     assert counts["always"] == len(range(0, 24, o.detect_every))
     # frame 0, 15 (face_idle_max), 20 (changed), 23 (changed back, detect_every later)
     assert counts["idle"] == 4
+
+
+@pytest.mark.slow
+def test_a_face_box_on_the_neck_and_chest_does_not_start_the_head():
+    """RGB-D ``calm`` at seed 11: the person walks in with the (textured) face tilted and Haar's
+    first box at frame 78 lies on the neck, chest and the picture behind, the whole face above
+    it (0.95 box heights of foreground above its top). At the session-3 margin (1.0 face heights)
+    that box started the head, which then tracked the chest for the rest of the clip (head 0 %);
+    with ``face_top_margin`` (0.8) it is refused and the real face is taken."""
+    from dataclasses import replace
+
+    from tracker.commands.bench import render
+    from tracker.pipeline import Tracker, TrackerOptions
+
+    cal, frames, gt, labels, fps = render("calm", "rgbd", 300, seed=11)
+
+    def on_head(options):
+        tr = Tracker(cal, options, seed=0)
+        hits = scored = 0
+        for f, g in zip(frames[:140], gt[:140]):
+            r = tr.process(f)
+            j = g.joints.get("head")
+            if f.index < 110 or j is None or not j.visible or j.box is None:
+                continue
+            scored += 1
+            h = r.joints.get("head")
+            x, y, w, hh = j.box
+            hits += h is not None and abs(h.uv[0] - (x + w / 2)) < max(w, hh) / 2 \
+                and abs(h.uv[1] - (y + hh / 2)) < max(w, hh) / 2
+        return hits / max(scored, 1)
+
+    assert on_head(TrackerOptions()) >= 0.95
+    assert on_head(replace(TrackerOptions(), face_top_margin=1.0)) <= 0.05  # the old margin

@@ -122,6 +122,10 @@ def add_accuracy(p) -> None:
     p.add_argument("--json", action="store_true", help="also print one JSON object per run")
     p.add_argument("--cache", metavar="DIR",
                    help="keep the renderings in DIR and reuse them in later runs")
+    p.add_argument("--seed", type=int, default=SEED,
+                   help=f"the studio's seed for every scenario (default {SEED}, the tables' "
+                        "seed): other seeds render other people, clothes, rooms and motion, "
+                        "to check that a change is not tuned to one set of scenes")
 
 
 def scenario_list(names):
@@ -150,13 +154,13 @@ def run_accuracy(args) -> int:
     from ..evaluation import evaluate
 
     print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "
-          f"seed {SEED}, configurations {', '.join(args.configs)}")
+          f"seed {args.seed}, configurations {', '.join(args.configs)}")
     summary = []
     for scenario, present in scenario_list(args.scenarios):
         label = scenario + (" (present from frame 0)" if present else "")
         t0 = time.perf_counter()
-        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, present=present,
-                                              cache=args.cache)
+        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, seed=args.seed,
+                                              present=present, cache=args.cache)
         t_render = time.perf_counter() - t0
         for config in args.configs:
             t1 = time.perf_counter()

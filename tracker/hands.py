@@ -243,6 +243,37 @@ class HandFinder:
         self.face_z = self._head_z = None
         self.zone_skin = None
 
+    def _zone_cells(self, zone: np.ndarray, box: tuple[float, float, float, float],
+                    bounds: tuple[int, int, int, int] | None):
+        """The zone's crop (x0, y0, x1, y1: ``bounds`` widened by the opening's margin, clipped
+        to the image), its pixels (ys, xs) and each pixel's template cell of ``box``."""
+        o = self.options
+        cols, rows = o.template_cells
+        bx0, by0, bx1, by1 = box
+        H, W = zone.shape
+        r = max(1, o.template_open)  # a margin: the opening near the crop's edge is unchanged
+        zx0, zy0, zx1, zy1 = bounds if bounds is not None else (0, 0, W, H)
+        zx0, zy0 = max(0, zx0 - r), max(0, zy0 - r)
+        zx1, zy1 = min(W, zx1 + r), min(H, zy1 + r)
+        ys, xs = np.nonzero(zone[zy0:zy1, zx0:zx1])
+        ys, xs = ys + zy0, xs + zx0
+        ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
+        iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
+        return (zx0, zy0, zx1, zy1), ys, xs, iy * cols + ix
+
+    def _open_blobs(self, out: np.ndarray, crop: tuple[int, int, int, int]) -> np.ndarray:
+        """``out`` opened within ``crop`` by ``template_open`` (a hand is a blob: no slivers
+        along the face's edges); a crop wholly outside the image is left as it is."""
+        k = self.options.template_open
+        zx0, zy0, zx1, zy1 = crop
+        if k > 1 and zx1 > zx0 and zy1 > zy0:
+            import cv2
+
+            part = np.ascontiguousarray(out[zy0:zy1, zx0:zx1])
+            out[zy0:zy1, zx0:zx1] = cv2.morphologyEx(part.view(np.uint8), cv2.MORPH_OPEN,
+                                                     np.ones((k, k), np.uint8)).view(bool)
+        return out
+
     def _zone_front(self, zone: np.ndarray, depth: np.ndarray, head_depth: float,
                     box: tuple[float, float, float, float], clear: bool,
                     fg: np.ndarray | None,
@@ -255,18 +286,8 @@ class HandFinder:
         if self.zone_depth is None:
             self.zone_depth = np.zeros((rows, cols))
             self.zone_known = np.zeros((rows, cols), bool)
-        bx0, by0, bx1, by1 = box
-        H, W = zone.shape
-        r = max(1, o.template_open)  # a margin: the opening near the crop's edge is unchanged
-        zx0, zy0, zx1, zy1 = bounds if bounds is not None else (0, 0, W, H)
-        zx0, zy0 = max(0, zx0 - r), max(0, zy0 - r)
-        zx1, zy1 = min(W, zx1 + r), min(H, zy1 + r)
-        ys, xs = np.nonzero(zone[zy0:zy1, zx0:zx1])
-        ys, xs = ys + zy0, xs + zx0
+        crop, ys, xs, cell = self._zone_cells(zone, box, bounds)
         z = depth[ys, xs]
-        ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
-        iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
-        cell = iy * cols + ix
         if clear:
             ok = np.isfinite(z)
             if fg is not None:
@@ -304,15 +325,7 @@ class HandFinder:
             front = z < surface
         out = np.zeros_like(zone)
         out[ys[front], xs[front]] = True
-        if o.template_open > 1 and zx1 > zx0 and zy1 > zy0:  # a hand is a blob: no slivers
-            # along the face's edges (a zone wholly outside the image has no crop)
-            import cv2
-
-            k = np.ones((o.template_open, o.template_open), np.uint8)
-            crop = np.ascontiguousarray(out[zy0:zy1, zx0:zx1])
-            out[zy0:zy1, zx0:zx1] = cv2.morphologyEx(crop.view(np.uint8), cv2.MORPH_OPEN,
-                                                     k).view(bool)
-        return out, ref
+        return self._open_blobs(out, crop), ref
 
     def _zone_stick(self, zone: np.ndarray, m: np.ndarray,
                     box: tuple[float, float, float, float], clear: bool,
@@ -322,17 +335,7 @@ class HandFinder:
         shares first when ``clear``. ``bounds`` = (x0, y0, x1, y1): where the zone lies."""
         o = self.options
         cols, rows = o.template_cells
-        bx0, by0, bx1, by1 = box
-        H, W = zone.shape
-        r = max(1, o.template_open)  # a margin: the opening near the crop's edge is unchanged
-        zx0, zy0, zx1, zy1 = bounds if bounds is not None else (0, 0, W, H)
-        zx0, zy0 = max(0, zx0 - r), max(0, zy0 - r)
-        zx1, zy1 = min(W, zx1 + r), min(H, zy1 + r)
-        ys, xs = np.nonzero(zone[zy0:zy1, zx0:zx1])
-        ys, xs = ys + zy0, xs + zx0
-        ix = np.clip(((xs - bx0) * cols / max(1e-6, bx1 - bx0)).astype(np.intp), 0, cols - 1)
-        iy = np.clip(((ys - by0) * rows / max(1e-6, by1 - by0)).astype(np.intp), 0, rows - 1)
-        cell = iy * cols + ix
+        crop, ys, xs, cell = self._zone_cells(zone, box, bounds)
         on = m[ys, xs]
         if clear:
             n = np.bincount(cell, minlength=rows * cols)
@@ -350,14 +353,7 @@ class HandFinder:
         with np.errstate(invalid="ignore"):
             stick = on & (learned < o.skin_template_max)  # NaN (never seen): removed
         out[ys[stick], xs[stick]] = True
-        if o.template_open > 1 and zx1 > zx0 and zy1 > zy0:
-            import cv2
-
-            kk = np.ones((o.template_open, o.template_open), np.uint8)
-            crop = np.ascontiguousarray(out[zy0:zy1, zx0:zx1])
-            out[zy0:zy1, zx0:zx1] = cv2.morphologyEx(crop.view(np.uint8), cv2.MORPH_OPEN,
-                                                     kk).view(bool)
-        return out
+        return self._open_blobs(out, crop)
 
     def _coarse(self, index: np.ndarray, bits: int) -> np.ndarray:
         cb = min(self.options.clothes_bits, bits)

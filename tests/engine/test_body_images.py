@@ -276,13 +276,12 @@ def test_bad_images_do_not_crash(bent_out):
         assert all(np.all(np.isfinite(out[j][1])) for j in out)
 
 
-def test_turned_person_shoulders_from_the_silhouette():
-    """A person turned 50 degrees: the shoulders' projected spread shrinks to cos(50) of the
-    frontal one and their depths differ by 0.27 m; the silhouette and the surface find them."""
-    from dataclasses import replace
-    opt = replace_arm_learning(BodyOptions(), False)
+def _turned_person(opt: BodyOptions, yaw_deg: float):
+    """Joints and images of a person turned ``yaw_deg`` about the vertical through the shoulders'
+    midpoint (the left shoulder away from the camera), arms hanging; the trunk's silhouette
+    narrows with the turn."""
     J, _ = _skeleton(opt, {"left": 0.0, "right": 0.0}, lean_back=0.0)
-    yaw = math.radians(50)
+    yaw = math.radians(yaw_deg)
     c, s_ = math.cos(yaw), math.sin(yaw)
     mid = (J["left_shoulder"] + J["right_shoulder"]) / 2
     for side, sign in (("left", 1.0), ("right", -1.0)):
@@ -291,7 +290,15 @@ def test_turned_person_shoulders_from_the_silhouette():
         d = new - J[f"{side}_shoulder"]
         for part in ("shoulder", "elbow", "hand"):
             J[f"{side}_{part}"] = J[f"{side}_{part}"] + d
-    images = _scene(_cal(), J, trunk_half=0.15 * c + 0.06)
+    return J, _scene(_cal(), J, trunk_half=0.15 * c + 0.06)
+
+
+def test_turned_person_shoulders_from_the_silhouette():
+    """A person turned 50 degrees: the shoulders' projected spread shrinks to cos(50) of the
+    frontal one and their depths differ by 0.27 m; the silhouette and the surface find them."""
+    from dataclasses import replace
+    opt = replace_arm_learning(BodyOptions(), False)
+    J, images = _turned_person(opt, 50.0)
     _, seen = _run(opt, J, images)
     _, blind = _run(replace(opt, shoulder_width_from_silhouette=False), J, images)
     for sh in ("left_shoulder", "right_shoulder"):

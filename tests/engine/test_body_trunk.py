@@ -4,7 +4,6 @@ foreground mask; the chest's depth when hands are held in front of it; a hand's 
 the wall's; the elbows from the true 2D hands on stereo-like noisy depth. Synthetic scenes with
 known joints (tests/engine/test_body_images.py's renderer)."""
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -13,7 +12,8 @@ import pytest
 from tracker.body import BodyImages, BodyModel, BodyOptions, PartObservation
 from tracker.calib import Calibration
 
-from .test_body_images import W, H, _cal, _capsule, _observe, _run, _scene, _skeleton
+from .test_body_images import (W, H, _cal, _capsule, _observe, _run, _scene, _skeleton,
+                               _turned_person)
 
 OPT = replace(BodyOptions(), arm_learning=False)
 
@@ -22,17 +22,7 @@ def _turned(yaw_deg: float, face_forward_m: float):
     """A person turned ``yaw_deg`` (the left shoulder away from the camera), the head's
     tracked point ``face_forward_m`` towards the image side the person faces (in profile the
     tracker follows the face, the front of the head, not the head over the trunk)."""
-    J, _ = _skeleton(OPT, {"left": 0.0, "right": 0.0}, lean_back=0.0)
-    yaw = math.radians(yaw_deg)
-    c, s_ = math.cos(yaw), math.sin(yaw)
-    mid = (J["left_shoulder"] + J["right_shoulder"]) / 2
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        half = np.linalg.norm(J[f"{side}_shoulder"] - mid)
-        new = mid + np.array([sign * half * c, 0.0, sign * half * s_])
-        d = new - J[f"{side}_shoulder"]
-        for part in ("shoulder", "elbow", "hand"):
-            J[f"{side}_{part}"] = J[f"{side}_{part}"] + d
-    images = _scene(_cal(), J, trunk_half=0.15 * c + 0.06)
+    J, images = _turned_person(OPT, yaw_deg)
     J["head"] = J["head"] + np.array([-face_forward_m, 0.0, 0.0])  # faces the image's left
     return J, images
 

@@ -126,6 +126,9 @@ class TrackerOptions:
     head_top_weight: float = 0.7  # weight lost by a head particle with person above its box
     head_top_margin: float = 1.0  # the face search's band: a face this far below a blob's top
     face_top_margin: float = 0.8  # foreground above a face beyond this (face heights): no head
+    #: a face's grey-level contrast in its box's central 60 % (standard deviation over mean):
+    #: Haar, equalised, fires on blank wall (stereo leave seed 11: 0.02); faces measure more
+    face_min_contrast: float = 0.05
     # (a Haar box's top is mid-forehead: the skull and hair reach ~0.3-0.55 face heights above
     # it; a false box on the neck and chest has the whole face, ~0.95, above it)
     head_top_depth_m: float = 0.35  # ...counting (with depth) only foreground this near the face
@@ -155,6 +158,8 @@ class TrackerOptions:
             raise ConfigError("tracker options: hold_frames >= 0, hold_confidence in [0, 1]")
         if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
             raise ConfigError("tracker options: exclusions lie in [0, 1]")
+        if not self.face_min_contrast >= 0:
+            raise ConfigError("tracker options: face_min_contrast must be >= 0")
         if not self.face_top_margin > 0 or not self.head_top_margin > 0:
             raise ConfigError("tracker options: face_top_margin and head_top_margin must be > 0")
 
@@ -240,6 +245,20 @@ class PreparedFrame:
         return self.frame is frame and all(
             a is b for a, b in zip(self.made_for, (tracker.options, tracker.depth_stage,
                                                    tracker.foreground)))
+
+
+def _contrast(col: np.ndarray, box: tuple[float, float, float, float]) -> float:
+    """Grey-level standard deviation over the mean in the central 60 % of ``box`` (full
+    resolution) of the colour image ``col``; 1.0 (no evidence against) for an empty crop."""
+    x, y, w, h = box
+    H, W = col.shape[:2]
+    x0, x1 = int(max(0, x + 0.2 * w)), int(min(W, x + 0.8 * w))
+    y0, y1 = int(max(0, y + 0.2 * h)), int(min(H, y + 0.8 * h))
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return 1.0
+    g = cv2.cvtColor(np.ascontiguousarray(col[y0:y1, x0:x1]), cv2.COLOR_BGR2GRAY)
+    mean, std = cv2.meanStdDev(g)
+    return float(std[0, 0]) / max(float(mean[0, 0]), 1.0)
 
 
 class Tracker:
@@ -672,6 +691,8 @@ class Tracker:
                    and self._frames % fo.profile_every == 0)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
                                          use_profile=profile, parts=parts)
+        if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
+            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
         if depth_w is not None:
             # a human face's physical size; and while no background is known (the whole frame
             # is searched) a real head stands out in depth from what is beside it

@@ -379,15 +379,22 @@ def middlebury_edges(variants: Sequence[tuple[str, dict]] = EDGE_VARIANTS,
     return rows
 
 
+def _markdown_table(head: str, lines: Sequence[str]) -> str:
+    """A Markdown table: the header row ``head``, its separator (one ``---`` per column) and
+    the body ``lines``."""
+    return "\n".join([head, "|" + "---|" * (head.count("|") - 1), *lines])
+
+
 def format_edges(rows: Sequence[dict]) -> str:
-    lines = ["| scenario | variant | fattening width px | far side fattened | fattened p90 px | "
-             "near edges: bad | near edges: valid | away: bad | away: valid |", "|" + "---|" * 9]
+    head = ("| scenario | variant | fattening width px | far side fattened | fattened p90 px | "
+            "near edges: bad | near edges: valid | away: bad | away: valid |")
+    lines = []
     for r in rows:
         lines.append(f"| {r['scenario']} | {r['variant']} | {r['fat_width']:.2f} | "
                      f"{100 * r['fat_far']:.1f} % | {r['fat_p90']:.0f} | "
                      f"{100 * r['band_bad']:.1f} % | {100 * r['band_valid']:.1f} % | "
                      f"{100 * r['away_bad']:.1f} % | {100 * r['away_valid']:.1f} % |")
-    return "\n".join(lines)
+    return _markdown_table(head, lines)
 
 
 def tracker_ab(scenarios: Sequence[str], seed: int, cache: str | None,
@@ -458,32 +465,34 @@ def format_ab(rows: Sequence[dict]) -> str:
     def cm(v):
         return "-" if v is None or v.get("median_3d_m") is None else f"{100 * v['median_3d_m']:.1f}"
 
-    lines = ["| scenario | seed | variant | head % | head px | head 3D cm | L hand % | R hand % | "
-             "L/R hand px | L/R hand 3D cm | L/R elbow 3D cm |", "|" + "---|" * 11]
+    head = ("| scenario | seed | variant | head % | head px | head 3D cm | L hand % | R hand % | "
+            "L/R hand px | L/R hand 3D cm | L/R elbow 3D cm |")
+    lines = []
     for r in rows:
         lines.append(f"| {r['scenario']} | {r['seed']} | {r['variant']} | {pct(r['head'])} | "
                      f"{px(r['head'])} | {cm(r['head'])} | {pct(r['left_hand'])} | "
                      f"{pct(r['right_hand'])} | {px(r['left_hand'])}/{px(r['right_hand'])} | "
                      f"{cm(r['left_hand'])}/{cm(r['right_hand'])} | "
                      f"{cm(r['left_elbow'])}/{cm(r['right_elbow'])} |")
-    return "\n".join(lines)
+    return _markdown_table(head, lines)
 
 
 def format_studio(rows: Sequence[dict]) -> str:
-    lines = ["| variant | head median cm | head p90 cm | hands median cm | hands p90 cm | "
-             "hands > 4 cm | hands without depth |", "|" + "---|" * 7]
+    head = ("| variant | head median cm | head p90 cm | hands median cm | hands p90 cm | "
+            "hands > 4 cm | hands without depth |")
+    lines = []
     for r in rows:
         lines.append(f"| {r['variant']} | {100 * r['head_median']:.1f} | {100 * r['head_p90']:.1f} | "
                      f"{100 * r['hand_median']:.1f} | {100 * r['hand_p90']:.1f} | "
                      f"{100 * r['hand_over_4cm']:.0f} % | {100 * r['hand_no_depth']:.0f} % |")
-    return "\n".join(lines)
+    return _markdown_table(head, lines)
 
 
 def format_rows(rows: Sequence[dict]) -> str:
     head = ("| variant | total ms (median) | best ms | CPU ms | disparity ms | valid | within 5 % | >10 % off | median rel. "
             "error | face valid | hand valid | torso 1.6 m bias | face 1.5 m bias | hand 0.6 m bias | "
             "wall 3.8 m bias |")
-    lines = [head, "|" + "---|" * 15]
+    lines = []
     for r in rows:
         lines.append(
             f"| {r['variant']} | {r['ms_total']:.1f} | {r['ms_best']:.1f} | {r['cpu_ms']:.1f} | "
@@ -493,7 +502,7 @@ def format_rows(rows: Sequence[dict]) -> str:
             f"{100 * r['valid_hand']:.0f} % | {100 * r['bias_torso']:.2f} % | "
             f"{100 * r['bias_face']:.2f} % | "
             f"{100 * r['bias_hand']:.2f} % | {100 * r['bias_wall']:.2f} % |")
-    return "\n".join(lines)
+    return _markdown_table(head, lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -120,12 +120,29 @@ def add_accuracy(p) -> None:
                         "from frame 0)")
     p.add_argument("--configs", nargs="+", choices=CONFIGS, default=list(CONFIGS))
     p.add_argument("--json", action="store_true", help="also print one JSON object per run")
-    p.add_argument("--cache", metavar="DIR",
-                   help="keep the renderings in DIR and reuse them in later runs")
-    p.add_argument("--seed", type=int, default=SEED,
-                   help=f"the studio's seed for every scenario (default {SEED}, the tables' "
-                        "seed): other seeds render other people, clothes, rooms and motion, "
-                        "to check that a change is not tuned to one set of scenes")
+    p.add_argument("--cache", metavar="DIR", nargs="+",
+                   help="keep the renderings in DIR and reuse them in later runs (with --seeds: "
+                        "one DIR for all seeds, or one per seed in the order of --seeds)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=SEED,
+                       help=f"the studio's seed for every scenario (default {SEED}, the tables' "
+                            "seed): other seeds render other people, clothes, rooms and motion, "
+                            "to check that a change is not tuned to one set of scenes")
+    seeds.add_argument("--seeds", type=int, nargs="+", metavar="SEED",
+                       help="run every seed in turn: the tables of each and the mean over seeds "
+                            "(a change judged on several sets of scenes in one command)")
+    _add_against(p)
+
+
+def _add_against(p) -> None:
+    """``--against REV`` and ``--repo DIR`` (tracker/commands/ab.py)."""
+    p.add_argument("--against", metavar="REV",
+                   help="also run the bench with the code of git revision REV (exported with "
+                        "git archive into a temporary folder, run in a subprocess) and print "
+                        "REV beside the current code, with the differences")
+    p.add_argument("--repo", metavar="DIR",
+                   help="the git checkout whose working tree is the current code and whose "
+                        "history REV names (default: the checkout bodydesk runs from)")
 
 
 def scenario_list(names):
@@ -149,18 +166,42 @@ def scenario_list(names):
 
 
 def run_accuracy(args) -> int:
+    from . import ab
+
+    if getattr(args, "against", None):
+        return ab.run_accuracy_ab(args)
+    if getattr(args, "repo", None):
+        from ..errors import InputError
+
+        raise InputError("--repo names the checkout of --against REV; give --against too")
+    seeds = list(getattr(args, "seeds", None) or [args.seed])
+    per_seed = {}
+    for seed, cache in zip(seeds, ab.caches_for(args.cache, seeds)):
+        summary = _run_accuracy_seed(args, seed, cache)
+        per_seed[seed] = {(label, config): ab.metrics(rep.to_dict())
+                          for label, config, rep in summary}
+    if len(seeds) > 1:
+        print(f"\n== mean over seeds {', '.join(map(str, seeds))} ({args.kind}): accuracy %, "
+              f"mean pixel error, median 3D error (cm), worst acquisition (frames), phantom "
+              f"heads")
+        print(ab.metrics_table(ab.seed_means(per_seed)))
+    return 0
+
+
+def _run_accuracy_seed(args, seed: int, cache: str | None) -> list:
+    """One seed's accuracy runs (their tables printed): [(label, config, EvalReport)]."""
     import json
 
     from ..evaluation import evaluate
 
     print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "
-          f"seed {args.seed}, configurations {', '.join(args.configs)}")
+          f"seed {seed}, configurations {', '.join(args.configs)}")
     summary = []
     for scenario, present in scenario_list(args.scenarios):
         label = scenario + (" (present from frame 0)" if present else "")
         t0 = time.perf_counter()
-        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, seed=args.seed,
-                                              present=present, cache=args.cache)
+        cal, frames, gt, labels, fps = render(scenario, args.kind, args.frames, seed=seed,
+                                              present=present, cache=cache)
         t_render = time.perf_counter() - t0
         for config in args.configs:
             t1 = time.perf_counter()
@@ -180,7 +221,7 @@ def run_accuracy(args) -> int:
         del frames
         sys.stdout.flush()
     _print_summary(summary, args.kind)
-    return 0
+    return summary
 
 
 def _print_summary(summary, kind: str) -> None:
@@ -208,6 +249,39 @@ def add_speed(p) -> None:
                    help="cv2.setNumThreads(N) before timing (default: OpenCV's own choice, "
                         "one per core); 1 leaves each of the pipelined runner's two threads "
                         "one core")
+    p.add_argument("--json", action="store_true",
+                   help="also print one JSON object with the figures (per configuration: stage "
+                        "medians and means, fps, ms and CPU ms a frame, the pipelined runner's)")
+    _add_against(p)
+    p.add_argument("--rounds", type=int, metavar="N",
+                   help="with --against: N runs of each tree, alternating old, new, old, new, "
+                        "... each in its own process (default 3)")
+
+
+def run_speed_cli(args) -> int:
+    """``bench speed``: :func:`run_speed`, or with --against the old tree and the current code
+    alternately in subprocesses (tracker/commands/ab.py)."""
+    if getattr(args, "against", None):
+        from .ab import run_speed_ab
+
+        return run_speed_ab(args)
+    from ..errors import InputError
+
+    for opt in ("rounds", "repo"):
+        if getattr(args, opt, None) is not None:
+            raise InputError(f"--{opt} goes with --against REV")
+    return run_speed(args)
+
+
+def _speed_record(args, rows: dict, piped: dict) -> dict:
+    """The machine-readable figures of :func:`run_speed` (``--json``), read by --against."""
+    out = {"kind": args.kind, "scenario": args.scenario, "frames": args.frames,
+           "cpu": cpu_model(), "cores": os.cpu_count(), "load": _load(), "configs": {}}
+    for c, r in rows.items():
+        out["configs"][c] = {"stages_median_ms": r[0], "fps": r[1], "ms_per_frame": r[2],
+                             "stages_mean_ms": r[3], "cpu_ms_per_frame": r[4],
+                             "pipelined_fps": piped[c][0] if c in piped else None}
+    return out
 
 
 def _timed_run(cal, frames, config: str, pipelined: bool):
@@ -297,6 +371,8 @@ def run_speed(args) -> int:
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "
           f"frames held in memory, about "
           f"{sum(f.color.nbytes + (0 if f.depth is None else f.depth.nbytes) + (0 if f.right is None else f.right.nbytes) for f in frames) / 2**20:.0f} MB)")
+    if getattr(args, "json", False):  # the figures for `bench speed --against` (ab.py)
+        print(__import__("json").dumps(_speed_record(args, rows, piped)))
     return 0
 
 
@@ -307,7 +383,7 @@ def _load() -> float:
 #: name -> (add_arguments, run)
 SUBCOMMANDS: dict[str, tuple[Callable, Callable]] = {
     "accuracy": (add_accuracy, run_accuracy),
-    "speed": (add_speed, run_speed),
+    "speed": (add_speed, run_speed_cli),
 }
 try:  # the gesture stage's bench (tracker/gestures/bench.py)
     from ..gestures.bench import add_bench_arguments as _add_gestures, run_bench as _run_gestures
@@ -331,3 +407,4 @@ def run(args) -> int:
 
 run_accuracy.__doc__ = "accuracy on every synthetic scenario, default beside paper"
 run_speed.__doc__ = "per-stage milliseconds and frames per second at 640x480"
+run_speed_cli.__doc__ = run_speed.__doc__

@@ -67,12 +67,14 @@ if args.what == "accuracy":
                               "phantom_heads": 0, "cache": args.cache}}))
 elif getattr(args, "json", False):
     print(json.dumps({{"configs": {{"default": {{"fps": FPS, "stages_median_ms": {{
-        "depth": 1000 / FPS / 2, "total": 1000 / FPS}}, "pipelined_fps": None}}}}}}))
+        "depth": 1000 / FPS / 2, "total": 1000 / FPS}}, "pipelined_fps": None,
+        "cpu_ms_per_frame": 2000 / FPS}}}}}}))
 else:  # the text table of the real bench speed
     print("stage (median ms)        default")
     print(f"depth                  {{1000 / FPS / 2:10.2f}}")
     print(f"total                  {{1000 / FPS:10.2f}}")
     print("")
+    print(f"CPU ms/frame           {{2000 / FPS:10.2f}}")
     print(f"end-to-end fps         {{FPS:10.1f}}   (sequential: the table above)")
 '''
 
@@ -253,6 +255,7 @@ def test_speed_alternates_old_and_new_and_reads_an_old_text_table(repo, capsys):
     assert [t == now for t in runs] == [False, True, False, True], runs
     assert "| end-to-end fps | 75.0 | 150.0 | **2.000** |" in out, out
     assert "| total | 13.33 | 6.67 | 0.50 |" in out
+    assert "| CPU ms a frame | 26.67 | 13.33 | 0.500 |" in out
     assert "new/old end-to-end fps default 2.000 (per round 2.00, 2.00)" in out
     order = [ln.split("|")[1:3] for ln in out.splitlines() if ln.startswith("| ")
              and ln.split("|")[1].strip().isdigit()]
@@ -273,6 +276,7 @@ total                       8.54        7.10
 stage (mean ms)          default       paper
 depth                       0.47        0.44
 mean ms/frame              10.26        8.12
+CPU ms/frame               13.08       10.49
 end-to-end fps              97.4       123.2   (sequential: the table above)
 pipelined fps               90.1       119.4   (tracker.pipelined, two threads)
 pipelined/sequential        0.93        0.97
@@ -283,6 +287,8 @@ pipelined/sequential        0.93        0.97
     assert fig["paper"]["stages_median_ms"]["foreground"] == 1.69
     assert (fig["default"]["fps"], fig["paper"]["fps"]) == (97.4, 123.2)
     assert (fig["default"]["pipelined_fps"], fig["paper"]["pipelined_fps"]) == (90.1, 119.4)
+    assert (fig["default"]["cpu_ms_per_frame"], fig["paper"]["cpu_ms_per_frame"]) == (13.08,
+                                                                                      10.49)
 
 
 def test_caches_per_seed():
@@ -328,3 +334,39 @@ def test_add_speed_has_json_and_accuracy_has_seeds():
     assert p.parse_args(["--seeds", "7", "11"]).seeds == [7, 11]
     with pytest.raises(SystemExit):
         p.parse_args(["--seed", "13", "--seeds", "11"])
+
+
+def _m(head, px, acq, phantoms=0):
+    row = {t: (None, None, None) for t in ab.TARGETS}
+    row["head"] = (head, px, 0.02)
+    row["left_hand"] = (0.5, 3.0, None)
+    return {**row, "acq": acq, "phantoms": phantoms}
+
+
+def test_seed_means_and_their_table():
+    per_seed = {7: {("calm", "default"): _m(0.9, 2.0, 4), ("sign", "default"): _m(1.0, 1.0, -1)},
+                11: {("calm", "default"): _m(0.7, 4.0, 10, phantoms=2)}}
+    mean = ab.seed_means(per_seed)
+    assert mean[("calm", "default")]["head"] == pytest.approx((0.8, 3.0, 0.02))
+    assert mean[("calm", "default")]["acq"] == 7 and mean[("calm", "default")]["phantoms"] == 1
+    assert mean[("sign", "default")]["acq"] == -1  # never acquired in one seed: never
+    assert mean[("calm", "default")]["right_hand"] == (None, None, None)
+    lines = ab.metrics_table(mean).splitlines()
+    assert lines[1] == "|" + "---|" * 15
+    assert lines[2] == ("| calm | default | 80.0 | 50.0 | - | 3.00 | 3.00 | - | 2.0 | - | - | "
+                        "- | - | 7 | 1.0 |")
+    assert lines[3].endswith("| never | 0.0 |")
+
+
+@pytest.mark.slow
+def test_seeds_print_each_seed_and_the_mean(tmp_path, capsys):
+    argv = ["--kind", "mono", "--frames", "12", "--scenarios", "calm", "--configs", "default",
+            "--seeds", "7", "11", "--cache", str(tmp_path / "a"), str(tmp_path / "b")]
+    assert run_accuracy(_parse("accuracy", argv)) == 0
+    out = capsys.readouterr().out
+    assert "seed 7, configurations default" in out and "seed 11, configurations default" in out
+    assert "== mean over seeds 7, 11 (mono)" in out
+    assert [ln for ln in out.splitlines() if ln.startswith("| calm | default |")]
+    assert (tmp_path / "a" / "calm_mono_12_7" / ".complete").exists()  # one cache per seed
+    assert (tmp_path / "b" / "calm_mono_12_11" / ".complete").exists()
+    assert not (tmp_path / "a" / "calm_mono_12_11").exists()

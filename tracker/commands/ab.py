@@ -93,7 +93,10 @@ def exported(root: Path, sha: str) -> Iterator[Path]:
                          f"{res.stderr.decode(errors='replace').strip()}")
     with tempfile.TemporaryDirectory(prefix=f"bodydesk-{sha[:9]}-") as tmp:
         with tarfile.open(fileobj=io.BytesIO(res.stdout)) as tar:
-            tar.extractall(tmp, filter="data")
+            if hasattr(tarfile, "data_filter"):  # Python >= 3.11.4: refuse odd members
+                tar.extractall(tmp, filter="data")
+            else:  # pragma: no cover - older 3.11: git archive's own tree, trusted
+                tar.extractall(tmp)
         yield Path(tmp)
 
 
@@ -132,6 +135,17 @@ def run_child(tree: Tree, argv: Sequence[str], progress: str = "") -> ChildRun:
         p = subprocess.Popen([sys.executable, "-c", _BOOT, str(tree.path), *argv],
                              cwd=tree.path, env=env, stdout=out, stderr=err, text=True)
         pos = 0
+
+        def echo() -> int:  # the child's new "== ..." lines, as progress on stderr
+            out.seek(pos)
+            chunk = out.read()
+            done = chunk.rfind("\n") + 1
+            for line in chunk[:done].splitlines():
+                if line.startswith("== ") and not line.startswith("== summary"):
+                    print(f"  [{progress}] {line[3:]}", file=sys.stderr, flush=True)
+            out.seek(0, 2)
+            return pos + len(chunk[:done].encode())
+
         try:
             while True:
                 try:
@@ -142,14 +156,9 @@ def run_child(tree: Tree, argv: Sequence[str], progress: str = "") -> ChildRun:
                 if hasattr(os, "getloadavg"):
                     loads.append(os.getloadavg()[0])
                 if progress:
-                    out.seek(pos)
-                    chunk = out.read()
-                    done = chunk.rfind("\n") + 1
-                    for line in chunk[:done].splitlines():
-                        if line.startswith("== ") and not line.startswith("== summary"):
-                            print(f"  [{progress}] {line[3:]}", file=sys.stderr, flush=True)
-                    pos += len(chunk[:done].encode())
-                    out.seek(0, 2)
+                    pos = echo()
+            if progress:
+                echo()
         finally:
             if p.poll() is None:  # interrupted: do not leave the child running
                 p.kill()
@@ -442,7 +451,7 @@ def parse_speed_text(text: str) -> dict:
             names = line[len("stage (median ms)"):].split()
             for c in names:
                 configs.setdefault(c, {"stages_median_ms": {}, "fps": None,
-                                       "pipelined_fps": None})
+                                       "pipelined_fps": None, "cpu_ms_per_frame": None})
             block = "median"
             continue
         if not line.strip() or line.startswith("stage ("):
@@ -455,7 +464,8 @@ def parse_speed_text(text: str) -> dict:
             stage = " ".join(toks[: len(toks) - len(names)])
             for c, v in zip(names, toks[-len(names):]):
                 configs[c]["stages_median_ms"][stage] = float(v)
-        for label, key in (("end-to-end fps", "fps"), ("pipelined fps", "pipelined_fps")):
+        for label, key in (("end-to-end fps", "fps"), ("pipelined fps", "pipelined_fps"),
+                           ("CPU ms/frame", "cpu_ms_per_frame")):
             if line.startswith(label):
                 vals = line[len(label):].split()[: len(names)]
                 for c, v in zip(names, vals):
@@ -523,6 +533,10 @@ def speed_tables(old_runs: Sequence[dict], new_runs: Sequence[dict]) -> tuple[st
             if key == "fps" and a and b is not None:
                 ratios[c] = b / a
             lines.append(f"| {label} | {_fmt(a, 1, 1)} | {_fmt(b, 1, 1)} | {ratio} |")
+        a = _median([r.get("cpu_ms_per_frame") for r in o])
+        b = _median([r.get("cpu_ms_per_frame") for r in n])
+        if a and b is not None:  # process CPU time: less sensitive to other jobs than wall time
+            lines.append(f"| CPU ms a frame | {a:.2f} | {b:.2f} | {b / a:.3f} |")
         out.append(f"\n== {c}: median over {len(o)} rounds (ms a frame per stage; fps)\n"
                    + _markdown_table("| stage | old | new | new/old |", lines))
     return "\n".join(out), ratios
@@ -570,6 +584,8 @@ def run_speed_ab(args) -> int:
         f"{c} {r:.3f} (per round {', '.join(f'{x:.2f}' for x in paired[c])})"
         for c, r in ratios.items())
           + f"; load average {min(loads):.2f}-{max(loads):.2f} on {os.cpu_count()} cores"
-          + (" (above ~1.5 the wall times include other jobs: trust the ratio, not the fps)"
+          + (" (above ~1.5 the wall times include other jobs: the fps are not this "
+             "machine's, the ratio of interleaved runs is the figure, and its spread over the "
+             "rounds is its noise; CPU ms a frame is less affected)"
              if max(loads) > 1.5 else ""))
     return 0

@@ -256,7 +256,8 @@ def test_speed_alternates_old_and_new_and_reads_an_old_text_table(repo, capsys):
     assert "| end-to-end fps | 75.0 | 150.0 | **2.000** |" in out, out
     assert "| total | 13.33 | 6.67 | 0.50 |" in out
     assert "| CPU ms a frame | 26.67 | 13.33 | 0.500 |" in out
-    assert "new/old end-to-end fps default 2.000 (per round 2.00, 2.00)" in out
+    assert ("new/old end-to-end fps default 2.000 (per round 2.00, 2.00; the old runs' own "
+            "spread, fastest/slowest, 1.00)") in out
     order = [ln.split("|")[1:3] for ln in out.splitlines() if ln.startswith("| ")
              and ln.split("|")[1].strip().isdigit()]
     assert [(k.strip(), c.strip()) for k, c in order] == [("1", "old"), ("1", "new"),

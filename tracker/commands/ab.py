@@ -557,7 +557,7 @@ def run_speed_ab(args) -> int:
           f"{rounds} rounds, old and new alternating, each run in its own process")
     print(f"machine: {cpu_model()}, {os.cpu_count()} cores; Python "
           f"{sys.version.split()[0]}; the current code is the working tree of {root}")
-    old_runs, new_runs, log = [], [], []
+    old_runs, new_runs, log, loads = [], [], [], []
     with exported(root, sha) as tmp:
         old, new = Tree(f"REV {rev}", tmp), Tree("the current code", root)
         flags = {old: [True], new: [True]}
@@ -568,6 +568,7 @@ def run_speed_ab(args) -> int:
                 fps = ", ".join(f"{c} {v['fps']:.1f}" for c, v in fig["configs"].items()
                                 if v.get("fps") is not None)
                 log.append(f"| {k + 1} | {side} | {fps} | {run.load:.2f} | {run.seconds:.0f} |")
+                loads.append(run.load)
                 print(f"  [round {k + 1}/{rounds}] {side}: {fps} fps (load {run.load:.2f})",
                       file=sys.stderr, flush=True)
     from ..depth.bench import _markdown_table
@@ -579,9 +580,12 @@ def run_speed_ab(args) -> int:
     print(tables)
     paired = {c: [n[c]["fps"] / o[c]["fps"] for o, n in zip(old_runs, new_runs)
                   if o.get(c, {}).get("fps") and n.get(c, {}).get("fps")] for c in ratios}
-    loads = [float(row.split("|")[4]) for row in log]
+    # the same code's own spread (fastest / slowest old run): the noise a ratio must beat
+    spread = {c: max(o[c]["fps"] for o in old_runs) / min(o[c]["fps"] for o in old_runs)
+              for c in ratios}
     print("\nsummary: new/old end-to-end fps " + "; ".join(
-        f"{c} {r:.3f} (per round {', '.join(f'{x:.2f}' for x in paired[c])})"
+        f"{c} {r:.3f} (per round {', '.join(f'{x:.2f}' for x in paired[c])}; the old runs' own "
+        f"spread, fastest/slowest, {spread[c]:.2f})"
         for c, r in ratios.items())
           + f"; load average {min(loads):.2f}-{max(loads):.2f} on {os.cpu_count()} cores"
           + (" (above ~1.5 the wall times include other jobs: the fps are not this "

@@ -361,13 +361,33 @@ def test_seed_means_and_their_table():
 
 @pytest.mark.slow
 def test_seeds_print_each_seed_and_the_mean(tmp_path, capsys):
-    argv = ["--kind", "mono", "--frames", "12", "--scenarios", "calm", "--configs", "default",
+    argv = ["--kind", "mono", "--frames", "6", "--scenarios", "calm", "--configs", "default",
             "--seeds", "7", "11", "--cache", str(tmp_path / "a"), str(tmp_path / "b")]
     assert run_accuracy(_parse("accuracy", argv)) == 0
     out = capsys.readouterr().out
     assert "seed 7, configurations default" in out and "seed 11, configurations default" in out
     assert "== mean over seeds 7, 11 (mono)" in out
     assert [ln for ln in out.splitlines() if ln.startswith("| calm | default |")]
-    assert (tmp_path / "a" / "calm_mono_12_7" / ".complete").exists()  # one cache per seed
-    assert (tmp_path / "b" / "calm_mono_12_11" / ".complete").exists()
-    assert not (tmp_path / "a" / "calm_mono_12_11").exists()
+    assert (tmp_path / "a" / "calm_mono_6_7" / ".complete").exists()  # one cache per seed
+    assert (tmp_path / "b" / "calm_mono_6_11" / ".complete").exists()
+    assert not (tmp_path / "a" / "calm_mono_6_11").exists()
+
+
+@pytest.mark.slow
+def test_speed_json_agrees_with_its_own_text_table(tmp_path, capsys):
+    """``bench speed --json`` (what --against reads from new trees) and the text table (what it
+    reads from old ones) carry the same figures."""
+    from tracker.commands.bench import run_speed
+
+    args = _parse("speed", ["--kind", "mono", "--frames", "10", "--configs", "default",
+                            "--runner", "sequential", "--cache", str(tmp_path), "--json"])
+    assert run_speed(args) == 0
+    out = capsys.readouterr().out
+    fig = ab.json_rows(out, ("configs",))[-1]["configs"]["default"]
+    text = ab.parse_speed_text(out)["configs"]["default"]
+    assert fig["fps"] > 0 and text["fps"] == pytest.approx(fig["fps"], abs=0.051)
+    assert text["cpu_ms_per_frame"] == pytest.approx(fig["cpu_ms_per_frame"], abs=0.006)
+    assert set(text["stages_median_ms"]) == set(fig["stages_median_ms"]) and "total" in text[
+        "stages_median_ms"]
+    for k, v in fig["stages_median_ms"].items():
+        assert text["stages_median_ms"][k] == pytest.approx(v, abs=0.006), k

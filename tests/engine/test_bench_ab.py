@@ -152,10 +152,10 @@ def test_accuracy_against_an_older_commit_shows_both_sides_and_the_difference(re
     head = rows[("calm", "default", "head")]
     assert head[:3] == ["90.7", "95.7", "+5.0"], out  # 0.90/0.95 + seed 7's 0.007
     assert head[3:6] == ["2.01", "2.01", "+0.00"]
-    assert head[6:9] == ["2.0", "2.0", "+0.0"]
+    assert head[6:9] == ["2.00", "2.00", "+0.00"]
     assert rows[("calm", "default", "right_hand")][:3] == ["70.0", "70.0", "+0.0"]
     assert rows[("calm", "default", "left_elbow")][:3] == ["-", "-", "-"]
-    assert rows[("calm", "default", "left_elbow")][6:9] == ["5.0", "5.0", "+0.0"]
+    assert rows[("calm", "default", "left_elbow")][6:9] == ["5.00", "5.00", "+0.00"]
     assert rows[("calm", "default", "acquisition (frames)")][:3] == ["7", "7", "+0"]
     assert rows[("calm", "default", "phantom heads")][:3] == ["0.0", "0.0", "+0.0"]
     assert ("summary (seed 7, " in out and "head rate +5.00 points" in out
@@ -354,7 +354,7 @@ def test_seed_means_and_their_table():
     assert mean[("calm", "default")]["right_hand"] == (None, None, None)
     lines = ab.metrics_table(mean).splitlines()
     assert lines[1] == "|" + "---|" * 15
-    assert lines[2] == ("| calm | default | 80.0 | 50.0 | - | 3.00 | 3.00 | - | 2.0 | - | - | "
+    assert lines[2] == ("| calm | default | 80.0 | 50.0 | - | 3.00 | 3.00 | - | 2.00 | - | - | "
                         "- | - | 7 | 1.0 |")
     assert lines[3].endswith("| never | 0.0 |")
 

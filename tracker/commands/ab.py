@@ -278,7 +278,9 @@ def ab_table(old: Mapping[tuple, Metrics], new: Mapping[tuple, Metrics]) -> str:
             continue
         for t in TARGETS:
             cells = []
-            for i, scale, nd in ((0, 100, 1), (1, 1, 2), (2, 100, 1)):
+            # 3D in cm with two decimals: the JSON rows carry 0.1 mm, and one decimal of a
+            # figure already rounded there could round the other way than the bench's own table
+            for i, scale, nd in ((0, 100, 1), (1, 1, 2), (2, 100, 2)):
                 x, y = a[t][i], b[t][i]
                 cells += [_fmt(x, scale, nd), _fmt(y, scale, nd),
                           _fmt(_delta(x, y), scale, nd, sign=True)]
@@ -343,7 +345,7 @@ def metrics_table(runs: Mapping[tuple, Metrics]) -> str:
     for (scen, config), m in runs.items():
         rates = [_fmt(m[t][0], 100, 1) for t in TARGETS[:3]]
         px = [_fmt(m[t][1], 1, 2) for t in TARGETS[:3]]
-        cm = [_fmt(m[t][2], 100, 1) for t in TARGETS]
+        cm = [_fmt(m[t][2], 100, 2) for t in TARGETS]
         lines.append(f"| {scen} | {config} | " + " | ".join(rates + px + cm) +
                      f" | {_acq(m['acq'])} | {_fmt(m['phantoms'], 1, 1)} |")
     return _markdown_table(head, lines)

@@ -234,6 +234,19 @@ def test_a_revision_whose_bench_has_no_json_is_refused_for_accuracy(repo, capsys
     assert "--json" in err and "Traceback" not in err
 
 
+def test_a_revision_without_the_command_is_refused(repo, capsys):
+    from app.cli import main
+
+    r, first, log = repo
+    _git(r, "rm", "-q", "-r", "app")
+    bare = _commit(r, "no app")
+    _write(r)
+    assert main(["bench", "accuracy", "--against", bare, "--repo", str(r)]) != 0
+    err = capsys.readouterr().err
+    assert "has no tracker/__init__.py and app/__main__.py" in err and "Traceback" not in err
+    assert not log.exists()  # refused before running either side
+
+
 def test_the_cli_prints_one_line_without_a_traceback(tmp_path):
     res = bodydesk("bench", "accuracy", "--against", "no-such-rev-xyz", "--configs", "default",
                    cwd=ROOT, tmp=tmp_path)

@@ -97,6 +97,10 @@ def exported(root: Path, sha: str) -> Iterator[Path]:
                 tar.extractall(tmp, filter="data")
             else:  # pragma: no cover - older 3.11: git archive's own tree, trusted
                 tar.extractall(tmp)
+        if not all((Path(tmp) / f).is_file() for f in ("tracker/__init__.py", "app/__main__.py")):
+            raise InputError(f"--against {sha[:9]}: that revision has no tracker/__init__.py and "
+                             f"app/__main__.py, so it is not a bodydesk revision whose bench can "
+                             f"run; choose another")
         yield Path(tmp)
 
 

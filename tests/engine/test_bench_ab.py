@@ -404,3 +404,13 @@ def test_speed_json_agrees_with_its_own_text_table(tmp_path, capsys):
         "stages_median_ms"]
     for k, v in fig["stages_median_ms"].items():
         assert text["stages_median_ms"][k] == pytest.approx(v, abs=0.006), k
+
+
+def test_summary_counts_only_runs_both_sides_made():
+    a = {("calm", "default"): _m(0.9, 2.0, 4), ("sign", "default"): _m(0.5, 2.0, 4)}
+    b = {("calm", "default"): _m(0.9, 2.0, 4)}
+    s = ab.ab_summary(a, b)
+    assert s["runs"] == 1 and s["head"] == 0.0 and not s["identical"]  # sign: REV only
+    assert "(not run by the current code)" in ab.ab_table(a, b)
+    s = ab.ab_summary(b, {("calm", "default"): _m(0.8, 2.5, 6)})
+    assert s["head"] == pytest.approx(-10.0) and s["largest"][1] == "calm [default] head"

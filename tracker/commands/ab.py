@@ -322,7 +322,8 @@ def ab_summary(old: Mapping[tuple, Metrics], new: Mapping[tuple, Metrics]) -> di
         same = same and a["acq"] == b["acq"] and a["phantoms"] == b["phantoms"]
     hands = [x for pair in zip(dl, dr) for x in pair]
     return {"runs": len(keys), "head": _mean(dh), "hands": _mean(hands), "left": _mean(dl),
-            "right": _mean(dr), "largest": worst, "identical": same and bool(keys)}
+            "right": _mean(dr), "largest": worst,
+            "identical": same and bool(keys) and set(old) == set(new)}
 
 
 def summary_line(s: Mapping, label: str) -> str:

@@ -141,6 +141,10 @@ class HandFinderOptions:
     # leading to the other side's elbow: the names are swapped); 0: never
     arm_check_every: int = 5
     arm_wrong_checks: int = 1  # ...at this many checks in a row
+    # hands crossed in the image whose forearms both lead to the other side's elbow this many
+    # frames in a row were named the wrong way round (they came out of a crossing on each
+    # other's hands): swapped; 0: off (then only after TrackerOptions.swap_frames)
+    cross_wrong_frames: int = 2
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -192,7 +196,7 @@ class HandFinderOptions:
                 or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1 \
                 or self.arm_thin <= 0 \
                 or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
-                or self.arm_check_every < 0:
+                or self.arm_check_every < 0 or self.cross_wrong_frames < 0:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
                              ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
@@ -695,8 +699,13 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
         g = geodesic_from(points, root)
         if g is not None:
             gmax = float(np.nanmax(g))
-            cap = g >= gmax - length
+            with np.errstate(invalid="ignore"):
+                cap = g >= gmax - length
             if gmax > elongation * length and cap.any():
+                # the piece of that last hand length holding the farthest point: two ends
+                # about as far (both hands of an X of bare forearms) are two pieces, and
+                # their mean was the crossing, on neither hand
+                cap = cap_piece(points, cap, int(np.nanargmax(g)))
                 p = points[cap].mean(axis=0)
                 return float(p[0]), float(p[1])
     ends = [points[int(np.argmin(t))], points[int(np.argmax(t))]]
@@ -704,6 +713,38 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length
     p = points[cap].mean(axis=0)
     return float(p[0]), float(p[1])
+
+
+def cap_pieces(points: np.ndarray, cap: np.ndarray) -> list[np.ndarray]:
+    """The 8-connected pieces of the pixels ``points[cap]`` ((M, 2) integer x, y; ``cap`` a
+    boolean mask over them), each as a boolean mask over ``points``, largest first."""
+    import cv2
+
+    idx = np.flatnonzero(cap)
+    if idx.size == 0:
+        return []
+    q = points[idx].astype(np.intp)
+    x0, y0 = q.min(axis=0)
+    w, h = q.max(axis=0) - (x0, y0) + 1
+    img = np.zeros((h, w), np.uint8)
+    img[q[:, 1] - y0, q[:, 0] - x0] = 1
+    n, lab = cv2.connectedComponents(img, connectivity=8)
+    lab = lab[q[:, 1] - y0, q[:, 0] - x0]
+    sizes = np.bincount(lab, minlength=n)
+    out = []
+    for k in sorted(range(1, n), key=lambda k: -sizes[k]):
+        piece = np.zeros(len(points), bool)
+        piece[idx[lab == k]] = True
+        out.append(piece)
+    return out
+
+
+def cap_piece(points: np.ndarray, cap: np.ndarray, seed: int) -> np.ndarray:
+    """The piece of :func:`cap_pieces` that holds ``points[seed]`` (``cap`` if none does)."""
+    for piece in cap_pieces(points, cap):
+        if piece[seed]:
+            return piece
+    return cap
 
 
 def _box_median(depth: np.ndarray, box, fg: np.ndarray | None) -> float | None:

@@ -39,6 +39,7 @@ from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates
 from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
                    head_options, pick_recheck, recheck_region, silhouette_head)
 from .histogram import HistogramOptions, bin_image, colour_index
+from .identity import assign_tips
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
 from .types import JOINTS, Frame, JointEstimate, Status, TargetView, TrackResult
@@ -1032,23 +1033,14 @@ class Tracker:
         o = self.options
         hb = self._face_box()
         half = self._hand_half()
+        taken = self._tip_assignment(tips, half)
         for name, trk in self.hands.items():
             if not trk.active:
                 continue
             other = self.hands[HANDS[1 - HANDS.index(name)]]
             tip = None
             if tips is not None and o.tip_weight > 0:
-                prev = trk.state.estimate[:2] + trk.state.estimate[4:6]
-                oth = other.state.estimate[:2] if other.active else None
-                for t in sorted(tips, key=lambda t: math.hypot(t[0] - prev[0], t[1] - prev[1])):
-                    d = math.hypot(t[0] - prev[0], t[1] - prev[1])
-                    if d >= o.tip_gate * 2 * half:
-                        break
-                    # a hand point nearer the other hand is the other hand's
-                    if oth is not None and math.hypot(t[0] - oth[0], t[1] - oth[1]) < d:
-                        continue
-                    tip = np.asarray(t)
-                    break
+                tip = taken.get(name)
                 on_face = self._on_face(trk, hb, depth_w) == "front"
                 # a hand is skin: a box with (almost) no skin pixels is on the clothes
                 skin_ok = self._skin_share(trk) >= o.hand_min_skin
@@ -1105,6 +1097,19 @@ class Tracker:
                 self._merge[name] = 0
                 self._notip[name] = 0
 
+    def _tip_assignment(self, tips, half: float) -> dict[str, np.ndarray]:
+        """Each running hand tracker's hand point of this frame: both trackers assigned
+        jointly to the points within ``tip_gate`` of their constant-velocity predictions
+        (tracker.identity.assign_tips), never both to one point (a point between them goes to
+        the nearer; before, each took its nearest unless nearer the other's estimate)."""
+        o = self.options
+        if not tips or o.tip_weight <= 0:
+            return {}
+        preds = [tuple(self.hands[h].state.estimate[:2] + self.hands[h].state.estimate[4:6])
+                 if self.hands[h].active else None for h in HANDS]
+        got = assign_tips(preds, tips, o.tip_gate * 2 * half)
+        return {h: np.asarray(tips[i], float) for h, i in zip(HANDS, got) if i is not None}
+
     def _check_sides(self) -> None:
         """Position constraint over time: facing the camera, the person's left hand is on the
         image's right. Hands crossed for longer than ``swap_frames`` (a crossing gesture is
@@ -1117,14 +1122,23 @@ class Tracker:
             return
         margin = self._hand_half()
         crossed = lh.state.estimate[0] + margin < rh.state.estimate[0]
-        if crossed and self._arms_agree(lh, rh) > 0:
-            crossed = False  # the forearms lead to their own elbows: crossed for real
+        fo = self.finder.options
+        if crossed:
+            agree = self._arms_agree(lh, rh)
+            if agree > 0:
+                crossed = False  # the forearms lead to their own elbows: crossed for real
+            # crossed in the image and both forearms lead to the other side's elbow: the
+            # trackers came out of a crossing on each other's hands (uncrossed hands named
+            # the wrong way round); before, they waited swap_frames (1 s) for it
+            self._cross_wrong = (getattr(self, "_cross_wrong", 0) + 1
+                                 if crossed and agree <= -2 else 0)
+        else:
+            self._cross_wrong = 0
         self._crossed = self._crossed + 1 if crossed else 0
         if lh.state.estimate[0] - margin > rh.state.estimate[0]:
             self._pair_seen = True
         limit = (self.options.swap_frames if self._pair_seen
                  else self.options.swap_unseen_frames)
-        fo = self.finder.options
         # uncrossed, but both forearms lead to the other side's elbow at arm_wrong_checks
         # checks in a row: named the wrong way round
         if not crossed and fo.arm_check_every > 0 and self._frames % fo.arm_check_every == 0:
@@ -1132,9 +1146,12 @@ class Tracker:
                                if self._arms_agree(lh, rh) <= -2 else 0)
         elif crossed:
             self._arm_wrong = 0
-        wrong = getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
+        wrong = (getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
+                 or (fo.cross_wrong_frames > 0
+                     and getattr(self, "_cross_wrong", 0) >= fo.cross_wrong_frames))
         if self._crossed >= limit or wrong:
             self._arm_wrong = 0
+            self._cross_wrong = 0
             lh.state, rh.state = rh.state, lh.state
             self._good = {"left_hand": self._good["right_hand"],
                           "right_hand": self._good["left_hand"]}

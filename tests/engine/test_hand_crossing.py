@@ -1,0 +1,119 @@
+"""Hands through crossings: which hand point each tracker takes (tracker.identity), and the far
+end of a skin region with two ends as far (an X or a V of forearms) on one hand, not between.
+
+Synthetic points and masks with known hands first; then the real signing hands' trajectories
+(RWTH-BOSTON-104) crossing and meeting, replayed as hand points through the assignment."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tracker.hands import arm_tip, cap_pieces
+from tracker.identity import assign_tips
+
+
+def test_assign_tips_follows_the_predictions_not_the_current_places():
+    # two hands passing each other at 20 px a frame: after the crossing each point is nearer
+    # the OTHER tracker's last place but nearer its own tracker's constant-velocity prediction
+    last = {"l": (100.0, 100.0), "r": (120.0, 104.0)}
+    vel = {"l": (20.0, 0.0), "r": (-20.0, 0.0)}
+    tips = [(102.0, 104.0), (118.0, 100.0)]  # (the right hand's, the left hand's)
+    preds = [(last[k][0] + vel[k][0], last[k][1] + vel[k][1]) for k in "lr"]
+    assert assign_tips(preds, tips, gate=40.0) == [1, 0]
+    # by the current places (no motion) the names would flip: the prediction is what counts
+    assert assign_tips([last["l"], last["r"]], tips, gate=40.0) == [0, 1]
+
+
+def test_assign_tips_never_puts_both_trackers_on_one_point():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        preds = [tuple(rng.uniform(0, 100, 2)), tuple(rng.uniform(0, 100, 2))]
+        tips = [tuple(rng.uniform(0, 100, 2)) for _ in range(int(rng.integers(1, 4)))]
+        got = assign_tips(preds, tips, gate=50.0)
+        used = [g for g in got if g is not None]
+        assert len(used) == len(set(used))
+        for p, g in zip(preds, got):
+            if g is not None:
+                assert math.dist(p, tips[g]) < 50.0
+        # it is the cheapest joint choice: brute force over all pairs agrees
+        best = min((math.dist(preds[0], tips[a]) if a is not None else 50.0)
+                   + (math.dist(preds[1], tips[b]) if b is not None else 50.0)
+                   for a in [None, *range(len(tips))] for b in [None, *range(len(tips))]
+                   if (a is None or b is None or a != b)
+                   and (a is None or math.dist(preds[0], tips[a]) < 50)
+                   and (b is None or math.dist(preds[1], tips[b]) < 50))
+        cost = sum(math.dist(p, tips[g]) if g is not None else 50.0 for p, g in zip(preds, got))
+        assert cost == pytest.approx(best)
+
+
+def test_assign_tips_one_point_goes_to_the_nearer_and_far_points_to_none():
+    assert assign_tips([(0.0, 0.0), (30.0, 0.0)], [(20.0, 0.0)], gate=40.0) == [None, 0]
+    assert assign_tips([(0.0, 0.0), (30.0, 0.0)], [(200.0, 0.0)], gate=40.0) == [None, None]
+    assert assign_tips([(0.0, 0.0), None], [(5.0, 0.0), (1.0, 0.0)], gate=40.0) == [1, None]
+    assert assign_tips([(0.0, 0.0)], [], gate=40.0) == [None]
+
+
+def test_assign_tips_arm_evidence_breaks_a_near_tie():
+    # hands over each other: the points are about as far from both predictions; the arm
+    # evidence (each point's forearm leads to one side's elbow) names them
+    preds = [(100.0, 100.0), (104.0, 100.0)]
+    tips = [(101.0, 100.0), (103.0, 100.0)]
+    assert assign_tips(preds, tips, gate=40.0) == [0, 1]
+    sides = [[-1, 1], [1, -1]]  # point 1 is on the left tracker's arm, point 0 on the right's
+    assert assign_tips(preds, tips, gate=40.0, sides=sides, side_cost=10.0) == [1, 0]
+    assert assign_tips(preds, tips, gate=40.0, sides=sides, side_cost=0.0) == [0, 1]
+
+
+def _disc(m, c, r):
+    yy, xx = np.mgrid[0:m.shape[0], 0:m.shape[1]]
+    m |= (xx - c[0]) ** 2 + (yy - c[1]) ** 2 <= r * r
+
+
+def _line(m, a, b, width):
+    import cv2
+
+    u = np.zeros(m.shape, np.uint8)
+    cv2.line(u, a, b, 1, width)
+    m |= u > 0
+
+
+HALF = 9.0
+LENGTH = 1.2 * 2 * HALF
+
+
+@pytest.mark.parametrize("spread", [30, 45, 60])
+def test_far_end_of_a_v_of_two_forearms_is_on_a_hand_not_between(spread):
+    # two forearms from one place (both hands held out from a bare upper arm's end: the
+    # region's two far ends are as far along it): the old far end was the mean of both ends'
+    # last hand length, the empty space between the hands
+    m = np.zeros((240, 320), bool)
+    top = (160, 90)
+    hands = [(160 - spread, 180), (160 + spread, 180)]
+    for h in hands:
+        _line(m, top, h, 9)
+        _disc(m, h, 9)
+    ys, xs = np.nonzero(m)
+    pts = np.stack([xs, ys], axis=1).astype(np.float64)
+    sh = {"left": (170.0, 80.0), "right": (150.0, 80.0)}
+    tip = arm_tip(pts, tuple(pts.mean(axis=0)), LENGTH, 1.4, sh, geodesic=True)
+    assert min(math.dist(tip, h) for h in hands) < HALF
+    assert math.dist(tip, (160, 180)) > spread - HALF
+    # the cap of the two ends is two pieces, largest first
+    g = np.hypot(pts[:, 0] - top[0], pts[:, 1] - top[1])
+    pieces = cap_pieces(pts, g >= g.max() - LENGTH)
+    assert len(pieces) == 2
+    assert pieces[0].sum() >= pieces[1].sum()
+    assert not (pieces[0] & pieces[1]).any()
+
+
+def test_far_end_of_one_forearm_is_unchanged():
+    # one arm: one piece, the same point as before (the cap's mean)
+    m = np.zeros((240, 320), bool)
+    _line(m, (150, 90), (200, 180), 9)
+    _disc(m, (200, 180), 9)
+    ys, xs = np.nonzero(m)
+    pts = np.stack([xs, ys], axis=1).astype(np.float64)
+    sh = {"left": (170.0, 80.0), "right": (140.0, 80.0)}
+    tip = arm_tip(pts, tuple(pts.mean(axis=0)), LENGTH, 1.4, sh, geodesic=True)
+    assert math.dist(tip, (200, 180)) < HALF

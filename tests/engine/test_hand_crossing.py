@@ -117,3 +117,101 @@ def test_far_end_of_one_forearm_is_unchanged():
     sh = {"left": (170.0, 80.0), "right": (140.0, 80.0)}
     tip = arm_tip(pts, tuple(pts.mean(axis=0)), LENGTH, 1.4, sh, geodesic=True)
     assert math.dist(tip, (200, 180)) < HALF
+
+
+# ----------------------------------------- real signing trajectories through the assignment
+def _old_rule(preds, ests, tips, gate):
+    """The rule before session 5: each tracker in turn takes its nearest point within the
+    gate of its prediction, unless the point is nearer the other tracker's estimate."""
+    out = [None, None]
+    for k in (0, 1):
+        p, oth = preds[k], ests[1 - k]
+        for i in sorted(range(len(tips)), key=lambda i: math.dist(tips[i], p)):
+            d = math.dist(tips[i], p)
+            if d >= gate:
+                break
+            if math.dist(tips[i], oth) < d:
+                continue
+            out[k] = i
+            break
+    return out
+
+
+def _replay(tracks, rule, half):
+    """Two point trackers (constant velocity, velocity smoothed by half) fed each frame with
+    the real hands' points in the given order; hands closer than a hand size are one skin
+    region with one point (between them). Share of frames with the hands at least two hand
+    sizes apart where the left tracker is nearer the right hand (named wrong)."""
+    gate = 2.0 * 2 * half
+    wrong = total = 0
+    for seq in tracks:
+        L, R = seq[:, 0:2], seq[:, 2:4]
+        pos, vel = [L[0].copy(), R[0].copy()], [np.zeros(2), np.zeros(2)]
+        for t in range(1, len(seq)):
+            lt, rt = L[t], R[t]
+            sep = math.dist(lt, rt)
+            tips = [tuple((lt + rt) / 2)] if sep < 2 * half else [tuple(rt), tuple(lt)]
+            preds = [tuple(pos[k] + vel[k]) for k in (0, 1)]
+            got = rule(preds, [tuple(p) for p in pos], tips, gate)
+            for k in (0, 1):
+                new = np.asarray(tips[got[k]]) if got[k] is not None else pos[k] + vel[k]
+                vel[k] = 0.5 * vel[k] + 0.5 * (new - pos[k])
+                pos[k] = new
+            if sep >= 4 * half:
+                total += 1
+                wrong += math.dist(pos[0], rt) < math.dist(pos[0], lt)
+    return wrong / total
+
+
+def test_real_signing_hands_keep_their_names_through_crossings_and_meetings(shared_data):
+    """RWTH-BOSTON-104's real hand tracks (all videos; the hands cross, meet and part
+    again): the joint assignment on constant-velocity predictions keeps the names, where
+    the old greedy rule swapped them after meetings (measured 8.4 % vs 34.7 % of frames with
+    the hands apart named wrong, face 36 px)."""
+    import csv
+
+    path = shared_data / "asl_rwth_boston104_hand_nose_tracks" / "hands_condensed.csv"
+    with open(path, newline="") as fh:
+        rows = np.array([[float(r[k]) for k in ("video", "frame", "left-x", "left-y",
+                                               "right-x", "right-y")]
+                         for r in csv.DictReader(fh)])
+    tracks = []
+    for v in np.unique(rows[:, 0]):
+        seq = rows[rows[:, 0] == v]
+        tracks.append(seq[np.argsort(seq[:, 1])][:, 2:6])
+    half = 0.45 * 36.0
+    joint = _replay(tracks, lambda p, e, t, g: assign_tips(p, t, g), half)
+    old = _replay(tracks, _old_rule, half)
+    assert joint <= 0.12
+    assert old >= 2 * joint
+
+
+def test_crossed_hands_over_each_other_are_named_by_their_forearms_in_the_assignment():
+    # two bare arms crossed in front of the belly (the person's left hand on the image's
+    # left); the trackers' predictions lag half-way (both near the crossing, each nearer the
+    # wrong hand): distance alone names the X's two ends the wrong way round; each end's
+    # forearm leading to its own elbow names them right
+    from tracker.hands import HandFinder
+
+    m = np.zeros((240, 320), bool)
+    lsh, rsh = (184, 95), (136, 95)
+    for sh, el, hd in ((lsh, (192, 140), (135, 165)), (rsh, (128, 140), (185, 165))):
+        _line(m, sh, el, 9)
+        _line(m, el, hd, 9)
+        _disc(m, hd, 9)
+    lh, rh = (135, 165), (185, 165)
+    f = HandFinder()
+    f.last_mask = m  # (the pipeline's skin mask of this frame)
+    sh = {"left": lsh, "right": rsh}
+    preds = [(168.0, 162.0), (152.0, 162.0)]  # (left, right): each nearer the other's hand
+    tips = f.tips(m, HALF, sh, preds)
+    assert len(tips) == 2
+    mid = 160.0
+    side = np.array([f.arm_side(tuple(t), HALF, mid) for t in tips], float)
+    il = int(np.argmin([math.dist(t, lh) for t in tips]))
+    assert side[il] == 1 and side[1 - il] == -1
+    gate = 2.0 * 2 * HALF
+    plain = assign_tips(preds, tips, gate)
+    assert plain[0] == 1 - il  # by distance: the left tracker on the right hand
+    named = assign_tips(preds, tips, gate, [side, -side], 0.5 * 2 * HALF)
+    assert named == [il, 1 - il]

@@ -145,6 +145,15 @@ class HandFinderOptions:
     # frames in a row were named the wrong way round (they came out of a crossing on each
     # other's hands): swapped; 0: off (then only after TrackerOptions.swap_frames)
     cross_wrong_frames: int = 2
+    # two hand points within reach of both trackers: each +-1 of a point's forearm evidence
+    # (arm_side: its elbow on the tracker's own side or the other's) takes this many hand
+    # sizes off or onto the point's distance in the trackers' joint assignment; 0: off
+    tip_side_cost: float = 0.5
+    # ...only for points at least this many hand half-sides apart (touching hands' forearms
+    # are followed onto the other arm: studio `sign` seed 7, hands over each other at the
+    # chest, both named and both wrong; on real signing 78 % of hands 4 half-sides apart are
+    # named, almost none wrongly)
+    tip_side_apart: float = 4.0
     # ...and only within palm_max_shift box half-sides of the tracker's estimate (the palm
     # lies 0.3-0.4 half-sides from the skin's centroid; farther is another blob's thickness)
     palm_max_shift: float = 0.6
@@ -196,7 +205,8 @@ class HandFinderOptions:
                 or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1 \
                 or self.arm_thin <= 0 \
                 or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
-                or self.arm_check_every < 0 or self.cross_wrong_frames < 0:
+                or self.arm_check_every < 0 or self.cross_wrong_frames < 0 \
+                or self.tip_side_cost < 0 or self.tip_side_apart < 0:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
                              ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \

@@ -1107,7 +1107,26 @@ class Tracker:
             return {}
         preds = [tuple(self.hands[h].state.estimate[:2] + self.hands[h].state.estimate[4:6])
                  if self.hands[h].active else None for h in HANDS]
-        got = assign_tips(preds, tips, o.tip_gate * 2 * half)
+        gate = o.tip_gate * 2 * half
+        fo = self.finder.options
+        sides = None
+        hb = self._face_box()
+        if fo.tip_side_cost > 0 and hb is not None and all(p is not None for p in preds):
+            near = [i for i, t in enumerate(tips) if any(math.dist(t, p) < gate for p in preds)]
+            apart = fo.tip_side_apart * half
+            if len(near) >= 2 and all(math.dist(tips[i], tips[j]) >= apart
+                                      for i in near for j in near if i < j):
+                # two hand points within reach of the trackers, apart (hands crossing):
+                # each point's forearm names its arm (HandFinder.arm_side: +1 the person's left)
+                arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
+                side = np.zeros(len(tips))
+                for i in near:
+                    side[i] = self.finder.arm_side(tuple(tips[i]), half, hb[0] + hb[2] / 2, arms)
+                # trusted only when it names both arms, one point each (a forearm hidden
+                # by the other hand's, hands held together: one or both unknown or alike)
+                if np.count_nonzero(side > 0) == 1 and np.count_nonzero(side < 0) == 1:
+                    sides = [side if h == "left_hand" else -side for h in HANDS]
+        got = assign_tips(preds, tips, gate, sides, fo.tip_side_cost * 2 * half)
         return {h: np.asarray(tips[i], float) for h, i in zip(HANDS, got) if i is not None}
 
     def _check_sides(self) -> None:

@@ -215,3 +215,68 @@ def test_crossed_hands_over_each_other_are_named_by_their_forearms_in_the_assign
     assert plain[0] == 1 - il  # by distance: the left tracker on the right hand
     named = assign_tips(preds, tips, gate, [side, -side], 0.5 * 2 * HALF)
     assert named == [il, 1 - il]
+
+
+# ------------------------------------- names swapped after a crossing, seen by the forearms
+class _State:
+    def __init__(self, x, y):
+        self.estimate = np.array([x, y, 1, 1, 0, 0], float)
+
+
+class _Hand:
+    active = True
+
+    def __init__(self, side, x, y):
+        self.side = side
+        self.state = _State(x, y)
+
+
+def _hanging_arms():
+    """Both bare arms hanging on their own sides (uncrossed): the person's left hand on the
+    image's right; face centre column 160, hand half-side 9 px."""
+    m = np.zeros((240, 320), bool)
+    for sh, el, hd in (((184, 95), (192, 138), (196, 194)), ((136, 95), (128, 138), (124, 194))):
+        _line(m, sh, el, 9)
+        _line(m, el, hd, 9)
+        _disc(m, hd, 9)
+    return m, (196.0, 194.0), (124.0, 194.0)
+
+
+def _tracker(m, lh, rh, **kw):
+    from tracker.calib import Calibration
+    from tracker.hands import HandFinderOptions
+    from tracker.pipeline import Tracker, TrackerOptions
+
+    cal = Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001)
+    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(**kw)))
+    tr._hand_half = lambda: HALF
+    tr._face_box = lambda: (150.0, 40.0, 20.0, 24.0)
+    tr.finder.last_mask = m
+    # the trackers came out of a crossing on each other's hands: crossed in the image
+    tr.hands = {"left_hand": _Hand("left", *rh), "right_hand": _Hand("right", *lh)}
+    tr._pair_seen = True
+    return tr
+
+
+def test_crossed_hands_whose_forearms_both_lead_the_other_way_are_renamed_at_once():
+    m, lh, rh = _hanging_arms()
+    tr = _tracker(m, lh, rh)
+    assert tr._arms_agree(*tr.hands.values()) == -2
+    tr._check_sides()
+    assert tr.hands["left_hand"].state.estimate[0] == rh[0]  # one frame is not enough
+    tr._check_sides()
+    assert tr.hands["left_hand"].state.estimate[0] == lh[0]  # swapped after 2 frames
+    assert tr.hands["right_hand"].state.estimate[0] == rh[0]
+    # off: they wait for swap_frames (a second), as before
+    tr = _tracker(m, lh, rh, cross_wrong_frames=0)
+    for _ in range(tr.options.swap_frames - 1):
+        tr._check_sides()
+    assert tr.hands["left_hand"].state.estimate[0] == rh[0]
+
+
+def test_crossed_hands_without_forearms_to_see_are_not_renamed_early():
+    m = np.zeros((240, 320), bool)  # long sleeves: no forearm of skin, no evidence
+    tr = _tracker(m, (196.0, 194.0), (124.0, 194.0))
+    for _ in range(tr.options.swap_frames - 1):
+        tr._check_sides()
+    assert tr.hands["left_hand"].state.estimate[0] == 124.0  # a crossing, for all we know

@@ -280,3 +280,18 @@ def test_crossed_hands_without_forearms_to_see_are_not_renamed_early():
     for _ in range(tr.options.swap_frames - 1):
         tr._check_sides()
     assert tr.hands["left_hand"].state.estimate[0] == 124.0  # a crossing, for all we know
+
+
+def test_identity_options_are_validated_and_frozen():
+    from dataclasses import FrozenInstanceError
+
+    from tracker.hands import HandFinderOptions
+
+    o = HandFinderOptions()
+    assert (o.cross_wrong_frames, o.tip_side_cost, o.tip_side_apart) == (2, 0.5, 4.0)
+    for bad in (dict(cross_wrong_frames=-1), dict(tip_side_cost=-0.1),
+                dict(tip_side_apart=-1.0)):
+        with pytest.raises(ValueError):
+            HandFinderOptions(**bad)
+    with pytest.raises(FrozenInstanceError):
+        o.tip_side_cost = 1.0

@@ -323,8 +323,12 @@ def color_features(bgr: np.ndarray, dark_intensity: float) -> np.ndarray:
     np.divide(mn, s, out=s)
     np.subtract(np.float32(1.0), s, out=s)
     keep = (i > 1e-6) & (s > 1e-6) & (norm > 0)
-    w = np.zeros(i.shape, np.float32)
-    np.divide(s, norm, out=w, where=keep)
+    # = np.divide(s, norm, where=keep) onto zeros: the division everywhere (the same IEEE
+    # quotients where keep), the rest zeroed by OpenCV's masked copy (numpy's masked loops
+    # are several times slower)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.divide(s, norm, out=s)
+    cv2.copyTo(np.zeros(i.shape, np.float32), (~keep).view(np.uint8), w)
     dark = np.multiply(i, np.float32(1.0 / dark_intensity), out=mn)
     np.minimum(dark, np.float32(1.0), out=dark)
     w *= dark
@@ -661,7 +665,8 @@ class Foreground:
             z = np.array(z, dtype=np.float32)  # contiguous, owned
             # measured: positive and finite (NaN fails both comparisons)
             ok = (z > 0) & (z < np.float32(np.inf))
-            np.copyto(z, np.float32(np.nan), where=~ok)
+            # (OpenCV's masked copy: numpy's boolean-masked copyto is several times slower)
+            cv2.copyTo(np.full(z.shape, np.nan, np.float32), (~ok).view(np.uint8), z)
             if np.count_nonzero(ok) < o.min_depth_fraction * ok.size:  # depth dropped out:
                 z = None  # colour decides
         return PreparedInput(x=x, z=z, size=(W, H), ms=(time.perf_counter() - t0) * 1e3)
@@ -931,7 +936,8 @@ class Foreground:
         if self._z_fill_dirty or self._z_fill is None:
             self._z_fill = push_pull_fill(self._z_mean, have)
             self._z_fill_dirty = False
-        return np.where(have, self._z_mean, self._z_fill)
+        # = np.where(have, self._z_mean, self._z_fill), as OpenCV's (faster) masked copy
+        return cv2.copyTo(self._z_mean, have.view(np.uint8), self._z_fill.copy())
 
     def _update(self, x: np.ndarray, feat: np.ndarray | None, z: np.ndarray | None,
                 hint: np.ndarray | None, busy: np.ndarray) -> None:
@@ -1139,7 +1145,9 @@ class Foreground:
         ad = eligible & self._z_known & valid
         if o.depth_adapt_rate > 0 and ad.any():
             # OpenCV blends NaN sources even outside the mask: pass zeros there
-            cv2.accumulateWeighted(np.where(valid, z, np.float32(0)), self._z_mean,
+            # (np.where(valid, z, 0) as OpenCV's masked copy onto zeros: the same, faster)
+            cv2.accumulateWeighted(cv2.copyTo(z, valid.view(np.uint8),
+                                              np.zeros(z.shape, np.float32)), self._z_mean,
                                    o.depth_adapt_rate, ad.view(np.uint8))
         if o.recede_frames > 0:
             self._recede_background(z, valid)

@@ -196,7 +196,11 @@ def _work_mask(fg_full: np.ndarray, ww: int, wh: int) -> np.ndarray:
 def masked_bins(raw_bins: np.ndarray, fg_w: np.ndarray | None, void: int) -> np.ndarray:
     """:func:`~tracker.histogram.bin_image`'s masking step: pixels outside ``fg_w`` get the
     void bin (``raw_bins`` itself without a mask)."""
-    return raw_bins if fg_w is None else np.where(fg_w, raw_bins, np.uint8(void))
+    if fg_w is None:
+        return raw_bins
+    # = np.where(fg_w, raw_bins, void): OpenCV's masked copy, ~30x cheaper than numpy's where
+    out = np.full(raw_bins.shape, void, raw_bins.dtype)
+    return cv2.copyTo(raw_bins, fg_w.view(np.uint8), out)
 
 
 def _thumbnail(small: np.ndarray) -> np.ndarray | None:

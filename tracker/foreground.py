@@ -345,6 +345,18 @@ def _floors(min_sigma_chroma: float, min_sigma_intensity: float) -> np.ndarray:
     return f
 
 
+@lru_cache(maxsize=8)
+def _floor_image(shape: tuple[int, ...], min_sigma_chroma: float,
+                 min_sigma_intensity: float) -> np.ndarray:
+    """:func:`_floors` repeated to ``shape``: numpy's maximum against a (3,) array loops three
+    elements at a time (measured 0.1 ms at 160x120), against a same-shaped one it is a single
+    vector loop (the same values)."""
+    f = np.ascontiguousarray(np.broadcast_to(_floors(min_sigma_chroma, min_sigma_intensity),
+                                             shape))
+    f.flags.writeable = False
+    return f
+
+
 def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
                     options: ForegroundOptions) -> np.ndarray:
     """Per-pixel colour test: True where ``feat`` is outside the background Gaussian.
@@ -356,12 +368,14 @@ def color_deviation(feat: np.ndarray, mean: np.ndarray, var: np.ndarray,
     d *= d
     # the variance floors of the three channels in one (contiguous) pass, then the squared
     # deviations over them: the same float32 values as per channel, fewer strided passes
-    v = np.maximum(var, _floors(options.min_sigma_chroma, options.min_sigma_intensity))
+    floors = (_floor_image(var.shape, options.min_sigma_chroma, options.min_sigma_intensity)
+              if var.ndim == 3 else _floors(options.min_sigma_chroma, options.min_sigma_intensity))
+    v = np.maximum(var, floors)
+    # the intensity test before the division (v's intensity channel is max(var, floor_i))
+    int_dev = d[..., 2] > v[..., 2] * np.float32(options.intensity_k_sigma ** 2)
     q = np.divide(d, v, out=v)
     chroma2 = q[..., 0] + q[..., 1]
     chroma_dev = chroma2 > np.float32(options.color_k_sigma ** 2)
-    vi = np.maximum(var[..., 2], np.float32(options.min_sigma_intensity ** 2))
-    int_dev = d[..., 2] > vi * np.float32(options.intensity_k_sigma ** 2)
     if options.shadow_min_ratio > 0:
         i, mi = feat[..., 2], mean[..., 2]
         shadow = (i < mi) & (i >= np.float32(options.shadow_min_ratio) * mi)
@@ -452,7 +466,8 @@ def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
     lo, hi = (n - 1) // 2, n // 2
     part = np.partition(r[ok], (lo, hi) if hi > lo else lo, axis=0)
     g = 0.5 * (part[lo] + part[hi])
-    g = np.clip(g, 1.0 / max_gain, max_gain).astype(np.float32)
+    # (np.minimum(np.maximum()) is np.clip without its Python-level overhead)
+    g = np.minimum(np.maximum(g, 1.0 / max_gain), max_gain).astype(np.float32)
     r[~ok] = np.nan
     ly, lx = ok.shape
     if tx * ty == 1:
@@ -466,7 +481,7 @@ def estimate_gain_field(x: np.ndarray, bg_bgr: np.ndarray, usable: np.ndarray,
         tg = np.broadcast_to(g, (ty, tx, 3))
     elif not enough.all():  # thin tiles (the person, glare) take their neighbours' gains
         tg = np.stack([push_pull_fill(tg[..., c], enough) for c in range(3)], axis=-1)
-    return g, np.clip(tg, 1.0 / max_gain, max_gain).astype(np.float32)
+    return g, np.minimum(np.maximum(tg, 1.0 / max_gain), max_gain).astype(np.float32)
 
 
 def push_pull_fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -723,10 +738,10 @@ class Foreground:
         t = np.array(terms, np.int64)
         lo = np.arange(max(self.ph, self.pw), dtype=np.int64) * f
         # covered rows of each block row and columns of each block column, per term
-        rows = np.clip(np.minimum(lo[None, :self.ph] + f, t[:, 3:4])
-                       - np.maximum(lo[None, :self.ph], t[:, 1:2]), 0, None)
-        cols = np.clip(np.minimum(lo[None, :self.pw] + f, t[:, 2:3])
-                       - np.maximum(lo[None, :self.pw], t[:, 0:1]), 0, None)
+        rows = np.maximum(np.minimum(lo[None, :self.ph] + f, t[:, 3:4])
+                          - np.maximum(lo[None, :self.ph], t[:, 1:2]), 0)
+        cols = np.maximum(np.minimum(lo[None, :self.pw] + f, t[:, 2:3])
+                          - np.maximum(lo[None, :self.pw], t[:, 0:1]), 0)
         # covered pixels a block (float64 products: BLAS, exact for these small integers)
         count = (rows * np.array(signs, np.float64)[:, None]).T @ cols.astype(np.float64)
         return count >= _area_threshold(f)
@@ -781,7 +796,8 @@ class Foreground:
         hint = None if use_depth else self._hint(person_hint)
         times["resize"] = (time.perf_counter() - t0) * 1e3
         lo, hi = o.blank_levels
-        if float(x.max()) <= lo or float(x.min()) >= hi:
+        x_min, x_max = cv2.minMaxLoc(x.reshape(x.shape[0], -1))[:2]  # one pass for both
+        if x_max <= lo or x_min >= hi:
             # a black or saturated frame (lens covered, camera failing): nothing to see, and
             # nothing to learn from
             empty = np.zeros((self.ph, self.pw), bool)
@@ -875,7 +891,8 @@ class Foreground:
         if d.blank:
             times["total"] = (time.perf_counter() - d.t0) * 1e3
             return ForegroundResult(mask=d.mask, ready=self.ready,
-                                    learned_fraction=float(self._c_model.mean()),
+                                    learned_fraction=float(np.count_nonzero(self._c_model)
+                                                           / self._c_model.size),
                                     timings_ms=times, mask_small=d.mask_small,
                                     color_small=d.color_vote, depth_small=d.depth_vote)
         hint = self._hint(person_hint)
@@ -895,7 +912,9 @@ class Foreground:
         known = self._c_model if d.use_color else np.isfinite(self._z_mean) | self._z_hole
         times["total"] = (time.perf_counter() - d.t0) * 1e3
         return ForegroundResult(mask=d.mask, ready=self.ready,
-                                learned_fraction=float(known.mean()), timings_ms=times,
+                                # = float(known.mean()), without numpy's float64 mean pass
+                                learned_fraction=float(np.count_nonzero(known) / known.size),
+                                timings_ms=times,
                                 mask_small=d.mask_small, color_small=d.color_vote,
                                 depth_small=d.depth_vote)
 

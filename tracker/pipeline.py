@@ -32,6 +32,7 @@ import numpy as np
 
 from .body import BodyModel, BodyOptions, PartObservation
 from .calib import Calibration
+from .color import packed_colour_index
 from .errors import ConfigError
 from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regions
 from .foreground import Foreground, ForegroundOptions
@@ -408,7 +409,7 @@ class Tracker:
                 except Exception as exc:
                     fg_error = f"foreground failed: {exc}"
             t0 = time.perf_counter()
-            index = colour_index(small, o.histogram.lut_bits)
+            index = packed_colour_index(small, o.histogram.lut_bits)  # = colour_index
             raw_bins = bin_image(small, o.histogram, None, index)  # masked in process()
             tm["index"] = (time.perf_counter() - t0) * 1e3
         else:

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from tracker.color import bgr_to_hsi, hsi_to_bgr
 
@@ -15,3 +16,24 @@ def test_hsi_known_colours():
 def test_hsi_round_trip(rng):
     x = rng.integers(0, 256, (64, 64, 3)).astype(np.uint8)
     assert np.abs(hsi_to_bgr(bgr_to_hsi(x)).astype(int) - x).max() <= 1
+
+
+@pytest.mark.parametrize("bits", [3, 4, 5, 6, 7])
+def test_packed_colour_index_equals_colour_index(bits):
+    """The tracker's packed 32-bit colour index is histogram.colour_index, bit for bit (random
+    images of several shapes, the extremes, a non-contiguous view), and refuses other bits."""
+    from tracker.color import packed_colour_index
+    from tracker.histogram import colour_index
+
+    rng = np.random.default_rng(bits)
+    images = [rng.integers(0, 256, shp + (3,), dtype=np.uint8)
+              for shp in ((240, 320), (7, 5), (1, 1), (480, 640))]
+    images += [np.zeros((4, 6, 3), np.uint8), np.full((4, 6, 3), 255, np.uint8),
+               rng.integers(0, 256, (20, 30, 3), dtype=np.uint8)[::2, ::3]]
+    for im in images:
+        got, want = packed_colour_index(im, bits), colour_index(im, bits)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        np.testing.assert_array_equal(got, want)
+    assert packed_colour_index(images[-2], bits).max() == (1 << 3 * bits) - 1
+    with pytest.raises(ValueError):
+        packed_colour_index(images[0], 8)

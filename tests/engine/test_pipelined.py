@@ -164,8 +164,11 @@ def test_bench_speed_reports_both_runners(capsys):
                  "--configs", "default"]) == 0
     out = capsys.readouterr().out
     for label in ("end-to-end fps", "pipelined fps", "pipelined/sequential", "main thread CPU",
-                  "worker thread CPU", "idle-machine bound", "stage (median ms)"):
+                  "worker thread CPU", "idle-machine bound", "stage (median ms)",
+                  "user's runner (bodydesk track, GUI): sequential"):
         assert label in out
+    user = [line for line in out.splitlines() if line.startswith("user's runner")]
+    assert len(user) == 1 and float(user[0].split("sequential, ")[1].split()[0]) > 0
     fps = [float(line.split()[-1]) for line in out.splitlines()
            if line.startswith("pipelined/sequential")]
     assert len(fps) == 1 and fps[0] > 0

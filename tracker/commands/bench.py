@@ -292,6 +292,11 @@ def run_speed(args) -> int:
         print(f"{'  idle-machine bound':20s}"
               + "".join(f"{1e3 / max(piped[c][3], piped[c][4], 1e-6):12.1f}" for c in rows)
               + "   (fps = 1000 / max(main, worker) ms)")
+    if runner in ("both", "sequential") and "default" in rows:
+        # the rate the bar counts: what the user runs (`bodydesk track` without --pipelined
+        # and the GUI worker call Tracker.process frame after frame)
+        print(f"user's runner (bodydesk track, GUI): sequential, {rows['default'][1]:.1f} "
+              f"frames/s, {rows['default'][2]:.2f} ms a frame (bar: 150 frames/s = 6.67 ms)")
     print(f"load average at the end: {_load():.2f} (on {os.cpu_count()} cores; above ~1.5 "
           f"the wall times include other jobs)")
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "

@@ -199,7 +199,10 @@ def masked_bins(raw_bins: np.ndarray, fg_w: np.ndarray | None, void: int) -> np.
     void bin (``raw_bins`` itself without a mask)."""
     if fg_w is None:
         return raw_bins
-    # = np.where(fg_w, raw_bins, void): OpenCV's masked copy, ~30x cheaper than numpy's where
+    if raw_bins.dtype not in (np.uint8, np.uint16):  # (a bin type OpenCV's copy may not take)
+        return np.where(fg_w, raw_bins, raw_bins.dtype.type(void))
+    # = np.where(fg_w, raw_bins, void): OpenCV's masked copy, ~14x cheaper than numpy's where
+    # (0.069 -> 0.005 ms at 320x240 on a tracked frame's mask)
     out = np.full(raw_bins.shape, void, raw_bins.dtype)
     return cv2.copyTo(raw_bins, fg_w.view(np.uint8), out)
 

@@ -34,6 +34,7 @@ cores; ``bodydesk bench speed`` times both runners.
 
 from __future__ import annotations
 
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
@@ -88,7 +89,8 @@ def _ahead(tracker: "Tracker", frame: Frame | None, learn: tuple | None,
 
 
 def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None],
-                    stats: dict | None = None) -> Iterator[TrackResult]:
+                    stats: dict | None = None,
+                    switch_interval: float | None = None) -> Iterator[TrackResult]:
     """Track ``frames`` in order with ``tracker``, the frame-only work and the foreground one
     frame ahead in a worker thread; stops at the end of ``frames`` or at a ``None`` (a source's
     end). Between two results the worker is idle, so the caller may send the tracker commands
@@ -98,7 +100,30 @@ def track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None],
     ``stats``: a dict that receives the CPU seconds of each thread's own work
     (``worker_cpu_s``, ``main_cpu_s``: ``time.thread_time``, without OpenCV's pool threads),
     for judging the overlap on a machine that other jobs keep busy: the pipelined frame rate
-    of an idle machine is about ``1 / max(main, worker)`` a frame."""
+    of an idle machine is about ``1 / max(main, worker)`` a frame.
+
+    ``switch_interval``: seconds, :func:`sys.setswitchinterval` while the generator runs (the
+    previous value is restored when it ends; the setting is the interpreter's, not this
+    thread's). A thread that wants the GIL while the other runs Python waits up to this long
+    before the holder is made to hand it over (5 ms by default): with the calling thread's
+    Python-heavy tracking, the worker can wait that long once or twice a frame (measured: ~1
+    GIL wait a frame in each thread, from their voluntary context switches). ``None`` keeps
+    the interpreter's value; ``bodydesk bench speed --switch-interval S`` times it."""
+    if switch_interval is None:
+        yield from _track_pipelined(tracker, frames, stats)
+        return
+    if not switch_interval > 0:
+        raise ValueError("track_pipelined: switch_interval must be > 0 seconds")
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(switch_interval)
+    try:
+        yield from _track_pipelined(tracker, frames, stats)
+    finally:
+        sys.setswitchinterval(previous)
+
+
+def _track_pipelined(tracker: "Tracker", frames: Iterable[Frame | None],
+                     stats: dict | None) -> Iterator[TrackResult]:
     it = iter(frames)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bodydesk-ahead") as pool:
         frame = next(it, None)

@@ -172,3 +172,32 @@ def test_bench_speed_reports_both_runners(capsys):
     fps = [float(line.split()[-1]) for line in out.splitlines()
            if line.startswith("pipelined/sequential")]
     assert len(fps) == 1 and fps[0] > 0
+
+
+def test_switch_interval_same_results_and_restored():
+    """track_pipelined(switch_interval=S) yields what the sequential tracker does, runs with
+    the interpreter's switch interval at S and puts the previous one back when it ends (also
+    when closed early); a non-positive interval is refused."""
+    import sys
+
+    cal, frames = _clip("rgbd", 12, 320, 240)
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    seq = [tr.process(f) for f in frames]
+    before = sys.getswitchinterval()
+    seen = []
+    gen = track_pipelined(Tracker(cal, TrackerOptions(), seed=0), frames, switch_interval=0.0007)
+    out = []
+    for r in gen:
+        seen.append(sys.getswitchinterval())
+        out.append(r)
+    assert sys.getswitchinterval() == before
+    assert all(abs(s - 0.0007) < 1e-9 for s in seen) and len(out) == len(seq)
+    for a, b in zip(seq, out):
+        _same(a, b)
+    gen = track_pipelined(Tracker(cal, TrackerOptions(), seed=0), frames, switch_interval=0.001)
+    next(gen)
+    assert abs(sys.getswitchinterval() - 0.001) < 1e-9
+    gen.close()
+    assert sys.getswitchinterval() == before
+    with pytest.raises(ValueError):
+        next(track_pipelined(Tracker(cal, TrackerOptions(), seed=0), frames, switch_interval=0))

@@ -208,9 +208,13 @@ def add_speed(p) -> None:
                    help="cv2.setNumThreads(N) before timing (default: OpenCV's own choice, "
                         "one per core); 1 leaves each of the pipelined runner's two threads "
                         "one core")
+    p.add_argument("--switch-interval", type=float, metavar="S",
+                   help="the pipelined runner with sys.setswitchinterval(S) (seconds; Python's "
+                        "default 0.005): how long a thread waiting for the GIL waits before the "
+                        "running one is made to hand it over")
 
 
-def _timed_run(cal, frames, config: str, pipelined: bool):
+def _timed_run(cal, frames, config: str, pipelined: bool, switch_interval: float | None = None):
     """(per-stage timings lists, wall s, CPU s) of one tracker over ``frames``."""
     from ..pipeline import Tracker
     from ..pipelined import track_pipelined
@@ -219,7 +223,7 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
     per: dict[str, list[float]] = {}
     stats: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
-    results = (track_pipelined(tr, frames, stats) if pipelined
+    results = (track_pipelined(tr, frames, stats, switch_interval=switch_interval) if pipelined
                else (tr.process(f) for f in frames))
     for r in results:
         for k, v in r.timings_ms.items():
@@ -230,6 +234,11 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
 def run_speed(args) -> int:
     import cv2
 
+    switch = getattr(args, "switch_interval", None)
+    if switch is not None and not switch > 0:
+        from ..errors import InputError
+
+        raise InputError(f"bench speed: --switch-interval must be > 0 seconds, got {switch}")
     if getattr(args, "opencv_threads", None) is not None:
         cv2.setNumThreads(max(0, int(args.opencv_threads)))
     print(f"bodydesk bench speed: kind {args.kind}, scenario {args.scenario}, {args.frames} "
@@ -252,7 +261,8 @@ def run_speed(args) -> int:
         if runner in ("both", "sequential"):
             per, wall, cpu, _ = _timed_run(cal, frames, config, pipelined=False)
         if runner in ("both", "pipelined"):
-            pper, pwall, pcpu, st = _timed_run(cal, frames, config, pipelined=True)
+            pper, pwall, pcpu, st = _timed_run(cal, frames, config, pipelined=True,
+                                               switch_interval=switch)
             piped[config] = (n / pwall, pwall / n * 1e3, pcpu / n * 1e3,
                              st.get("main_cpu_s", 0.0) / n * 1e3,
                              st.get("worker_cpu_s", 0.0) / n * 1e3)
@@ -282,7 +292,8 @@ def run_speed(args) -> int:
         print(f"{'pipelined ms/frame':20s}" + "".join(f"{piped[c][1]:12.2f}" for c in rows))
         print(f"{'pipelined CPU ms':20s}" + "".join(f"{piped[c][2]:12.2f}" for c in rows))
         print(f"{'pipelined fps':20s}" + "".join(f"{piped[c][0]:12.1f}" for c in rows)
-              + "   (tracker.pipelined, two threads)")
+              + "   (tracker.pipelined, two threads"
+              + ("" if switch is None else f", switch interval {switch * 1e3:g} ms") + ")")
         print(f"{'pipelined/sequential':20s}"
               + "".join(f"{piped[c][0] / rows[c][1]:12.2f}" for c in rows))
         # each thread's own CPU time: the pipelined rate an idle machine allows is about

@@ -32,6 +32,7 @@ import numpy as np
 
 from .body import BodyModel, BodyOptions, PartObservation
 from .calib import Calibration
+from .color import packed_colour_index
 from .errors import ConfigError
 from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regions
 from .foreground import Foreground, ForegroundOptions
@@ -197,7 +198,14 @@ def _work_mask(fg_full: np.ndarray, ww: int, wh: int) -> np.ndarray:
 def masked_bins(raw_bins: np.ndarray, fg_w: np.ndarray | None, void: int) -> np.ndarray:
     """:func:`~tracker.histogram.bin_image`'s masking step: pixels outside ``fg_w`` get the
     void bin (``raw_bins`` itself without a mask)."""
-    return raw_bins if fg_w is None else np.where(fg_w, raw_bins, np.uint8(void))
+    if fg_w is None:
+        return raw_bins
+    if raw_bins.dtype not in (np.uint8, np.uint16):  # (a bin type OpenCV's copy may not take)
+        return np.where(fg_w, raw_bins, raw_bins.dtype.type(void))
+    # = np.where(fg_w, raw_bins, void): OpenCV's masked copy, ~14x cheaper than numpy's where
+    # (0.069 -> 0.005 ms at 320x240 on a tracked frame's mask)
+    out = np.full(raw_bins.shape, void, raw_bins.dtype)
+    return cv2.copyTo(raw_bins, fg_w.view(np.uint8), out)
 
 
 def _thumbnail(small: np.ndarray) -> np.ndarray | None:
@@ -405,7 +413,7 @@ class Tracker:
                 except Exception as exc:
                     fg_error = f"foreground failed: {exc}"
             t0 = time.perf_counter()
-            index = colour_index(small, o.histogram.lut_bits)
+            index = packed_colour_index(small, o.histogram.lut_bits)  # = colour_index
             raw_bins = bin_image(small, o.histogram, None, index)  # masked in process()
             tm["index"] = (time.perf_counter() - t0) * 1e3
         else:

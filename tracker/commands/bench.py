@@ -249,6 +249,10 @@ def add_speed(p) -> None:
                    help="cv2.setNumThreads(N) before timing (default: OpenCV's own choice, "
                         "one per core); 1 leaves each of the pipelined runner's two threads "
                         "one core")
+    p.add_argument("--switch-interval", type=float, metavar="S",
+                   help="the pipelined runner with sys.setswitchinterval(S) (seconds; Python's "
+                        "default 0.005): how long a thread waiting for the GIL waits before the "
+                        "running one is made to hand it over")
     p.add_argument("--json", action="store_true",
                    help="also print one JSON object with the figures (per configuration: stage "
                         "medians and means, fps, ms and CPU ms a frame, the pipelined runner's)")
@@ -284,7 +288,7 @@ def _speed_record(args, rows: dict, piped: dict) -> dict:
     return out
 
 
-def _timed_run(cal, frames, config: str, pipelined: bool):
+def _timed_run(cal, frames, config: str, pipelined: bool, switch_interval: float | None = None):
     """(per-stage timings lists, wall s, CPU s) of one tracker over ``frames``."""
     from ..pipeline import Tracker
     from ..pipelined import track_pipelined
@@ -293,7 +297,7 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
     per: dict[str, list[float]] = {}
     stats: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
-    results = (track_pipelined(tr, frames, stats) if pipelined
+    results = (track_pipelined(tr, frames, stats, switch_interval=switch_interval) if pipelined
                else (tr.process(f) for f in frames))
     for r in results:
         for k, v in r.timings_ms.items():
@@ -304,6 +308,11 @@ def _timed_run(cal, frames, config: str, pipelined: bool):
 def run_speed(args) -> int:
     import cv2
 
+    switch = getattr(args, "switch_interval", None)
+    if switch is not None and not switch > 0:
+        from ..errors import InputError
+
+        raise InputError(f"bench speed: --switch-interval must be > 0 seconds, got {switch}")
     if getattr(args, "opencv_threads", None) is not None:
         cv2.setNumThreads(max(0, int(args.opencv_threads)))
     print(f"bodydesk bench speed: kind {args.kind}, scenario {args.scenario}, {args.frames} "
@@ -326,7 +335,8 @@ def run_speed(args) -> int:
         if runner in ("both", "sequential"):
             per, wall, cpu, _ = _timed_run(cal, frames, config, pipelined=False)
         if runner in ("both", "pipelined"):
-            pper, pwall, pcpu, st = _timed_run(cal, frames, config, pipelined=True)
+            pper, pwall, pcpu, st = _timed_run(cal, frames, config, pipelined=True,
+                                               switch_interval=switch)
             piped[config] = (n / pwall, pwall / n * 1e3, pcpu / n * 1e3,
                              st.get("main_cpu_s", 0.0) / n * 1e3,
                              st.get("worker_cpu_s", 0.0) / n * 1e3)
@@ -356,7 +366,8 @@ def run_speed(args) -> int:
         print(f"{'pipelined ms/frame':20s}" + "".join(f"{piped[c][1]:12.2f}" for c in rows))
         print(f"{'pipelined CPU ms':20s}" + "".join(f"{piped[c][2]:12.2f}" for c in rows))
         print(f"{'pipelined fps':20s}" + "".join(f"{piped[c][0]:12.1f}" for c in rows)
-              + "   (tracker.pipelined, two threads)")
+              + "   (tracker.pipelined, two threads"
+              + ("" if switch is None else f", switch interval {switch * 1e3:g} ms") + ")")
         print(f"{'pipelined/sequential':20s}"
               + "".join(f"{piped[c][0] / rows[c][1]:12.2f}" for c in rows))
         # each thread's own CPU time: the pipelined rate an idle machine allows is about
@@ -366,6 +377,11 @@ def run_speed(args) -> int:
         print(f"{'  idle-machine bound':20s}"
               + "".join(f"{1e3 / max(piped[c][3], piped[c][4], 1e-6):12.1f}" for c in rows)
               + "   (fps = 1000 / max(main, worker) ms)")
+    if runner in ("both", "sequential") and "default" in rows:
+        # the rate the bar counts: what the user runs (`bodydesk track` without --pipelined
+        # and the GUI worker call Tracker.process frame after frame)
+        print(f"user's runner (bodydesk track, GUI): sequential, {rows['default'][1]:.1f} "
+              f"frames/s, {rows['default'][2]:.2f} ms a frame (bar: 150 frames/s = 6.67 ms)")
     print(f"load average at the end: {_load():.2f} (on {os.cpu_count()} cores; above ~1.5 "
           f"the wall times include other jobs)")
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "

@@ -128,6 +128,56 @@ def _grid(g: int, kernel: bool) -> tuple[np.ndarray, np.ndarray]:
     return offs, k
 
 
+@lru_cache(maxsize=16)
+def _axis(g: int) -> np.ndarray:
+    """The grid's cell centres along one side, in (-1, 1) (``_grid``'s ``t``)."""
+    t = (2.0 * np.arange(g) + 1.0) / g - 1.0
+    t.flags.writeable = False
+    return t
+
+
+@lru_cache(maxsize=64)
+def _tiled_kernel(g: int, kernel: bool, n: int,
+                  nb1: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """For ``n`` boxes: the kernel weights of all their samples (flattened, for one
+    ``bincount``), each box's offset into the counts (``(n, 1)``: box ``i`` counts in bins
+    ``i * nb1 ...``), and the kernel's sum."""
+    _, k = _grid(g, kernel)
+    w = np.ascontiguousarray(np.broadcast_to(k, (n, k.shape[0]))).ravel()
+    off = (np.arange(n, dtype=np.intp) * nb1)[:, None]
+    w.flags.writeable = False
+    off.flags.writeable = False
+    return w, off, float(k.sum())
+
+
+def sample_axes(centres: np.ndarray, half: np.ndarray, shape: tuple[int, int],
+                grid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ``grid x grid`` sampling of each box by its columns and rows: the grid is
+    separable (sample ``(i, j)`` lies at ``(x_j, y_i)``), so the coordinates are computed per
+    column and per row (N x g, not N x g^2) with the same arithmetic as per sample. Returns
+    ``(xi, yw, in_x, in_y)``, each ``(N, g)``: the clipped column ``xi``, the clipped row times
+    the image width ``yw`` (sample ``(i, j)``'s flat index is ``yw[:, i] + xi[:, j]``), and
+    which columns and rows lie inside the image."""
+    t = _axis(grid)
+    h, w = shape
+    xi = np.rint(centres[:, 0:1] + t[None, :] * half[:, 0:1]).astype(np.int32)
+    yi = np.rint(centres[:, 1:2] + t[None, :] * half[:, 1:2]).astype(np.int32)
+    in_x = (xi >= 0) & (xi < w)
+    in_y = (yi >= 0) & (yi < h)
+    np.minimum(np.maximum(xi, 0, out=xi), w - 1, out=xi)
+    np.minimum(np.maximum(yi, 0, out=yi), h - 1, out=yi)
+    yi *= w
+    return xi, yi, in_x, in_y
+
+
+def _blank_outside(v: np.ndarray, in_x: np.ndarray, in_y: np.ndarray, value) -> None:
+    """Set the samples of ``v`` (N, g, g: rows, columns) outside the image to ``value``."""
+    if not in_y.all():
+        v[~in_y] = value
+    if not in_x.all():
+        v.transpose(0, 2, 1)[~in_x] = value
+
+
 def sample_indexes(centres: np.ndarray, half: np.ndarray, shape: tuple[int, int],
                    grid: int, kernel: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat pixel indexes of a ``grid x grid`` sampling of each box.
@@ -136,16 +186,22 @@ def sample_indexes(centres: np.ndarray, half: np.ndarray, shape: tuple[int, int]
     Returns ``(idx, inside, k)``: ``(N, G)`` flat indexes (clipped), an ``(N, G)`` mask of
     samples inside the image, and the ``(G,)`` kernel weights.
     """
-    offs, k = _grid(grid, kernel)
-    h, w = shape
-    px = centres[:, None, 0] + offs[None, :, 0] * half[:, None, 0]
-    py = centres[:, None, 1] + offs[None, :, 1] * half[:, None, 1]
-    xi = np.rint(px).astype(np.int32)
-    yi = np.rint(py).astype(np.int32)
-    inside = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
-    np.clip(xi, 0, w - 1, out=xi)
-    np.clip(yi, 0, h - 1, out=yi)
-    return yi * w + xi, inside, k
+    _, k = _grid(grid, kernel)
+    xi, yw, in_x, in_y = sample_axes(centres, half, shape, grid)
+    n = xi.shape[0]
+    inside = (in_y[:, :, None] & in_x[:, None, :]).reshape(n, grid * grid)
+    idx = (yw[:, :, None] + xi[:, None, :]).reshape(n, grid * grid)
+    return idx, inside, k
+
+
+def sample_image(image: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: int,
+                 outside) -> np.ndarray:
+    """``(N, G)`` values of ``image`` (H, W) on each box's ``grid x grid`` sampling
+    (:func:`sample_indexes`' order), ``outside`` where a sample lies outside the image."""
+    xi, yw, in_x, in_y = sample_axes(centres, half, image.shape[:2], grid)
+    v = np.take(image.reshape(-1), yw[:, :, None] + xi[:, None, :])
+    _blank_outside(v, in_x, in_y, outside)
+    return v.reshape(v.shape[0], grid * grid)
 
 
 def box_histograms(bins: np.ndarray, centres: np.ndarray, half: np.ndarray,
@@ -158,14 +214,12 @@ def box_histograms(bins: np.ndarray, centres: np.ndarray, half: np.ndarray,
     centres = np.atleast_2d(np.asarray(centres, dtype=np.float64))
     half = np.atleast_2d(np.asarray(half, dtype=np.float64))
     n = centres.shape[0]
-    idx, inside, k = sample_indexes(centres, half, bins.shape[:2], options.grid, options.kernel)
-    b = bins.reshape(-1)[idx].astype(np.int64)
-    b[~inside] = options.void
     nb1 = options.nbins + 1
-    flat = (np.arange(n)[:, None] * nb1 + b).ravel()
-    wts = np.broadcast_to(k, b.shape).ravel()
-    counts = np.bincount(flat, weights=wts, minlength=n * nb1).reshape(n, nb1)
-    return counts[:, : options.nbins] / float(k.sum())
+    wts, offsets, ksum = _tiled_kernel(options.grid, options.kernel, n, nb1)
+    b = sample_image(bins, centres, half, options.grid, options.void)
+    b = b + offsets  # each box's bins in its own block of nb1 (uint8 + intp: intp)
+    counts = np.bincount(b.ravel(), weights=wts, minlength=n * nb1).reshape(n, nb1)
+    return counts[:, : options.nbins] / ksum
 
 
 def model_histogram(bins: np.ndarray, centre: tuple[float, float], half: tuple[float, float],
@@ -187,7 +241,8 @@ def normalised(h: np.ndarray) -> np.ndarray:
 def bhattacharyya(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:
     """Bhattacharyya coefficient ``sum_b sqrt(h1_b h2_b)`` along the last axis (1 = identical
     normalised histograms, 0 = disjoint)."""
-    return np.sum(np.sqrt(np.asarray(h1, np.float64) * np.asarray(h2, np.float64)), axis=-1)
+    p = np.multiply(np.asarray(h1, np.float64), np.asarray(h2, np.float64))
+    return np.sqrt(p, out=p).sum(axis=-1)
 
 
 def bhattacharyya_distance(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import particles as pf
 from .histogram import (HistogramOptions, bhattacharyya, box_histograms, model_histogram,
-                        normalised, sample_indexes)
+                        normalised, sample_image)
 
 
 @dataclass(frozen=True)
@@ -80,13 +80,11 @@ def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: i
     ``ref`` and ``gate`` > 0 samples more than ``gate`` nearer than ``ref`` do not count (an
     occluder in front of the target is not its surface), nor those more than ``gate_far``
     behind it."""
-    idx, inside, _ = sample_indexes(centres, half * core, depth.shape[:2], grid, False)
-    z = depth.reshape(-1)[idx]
-    z = np.where(inside, z, np.nan)
+    z = sample_image(depth, centres, half * core, grid, np.nan)
     if ref is not None and gate > 0:
         with np.errstate(invalid="ignore"):
-            z = np.where((z >= ref - gate) & (z <= ref + gate_far), z, np.nan)
-    z = np.sort(z, axis=1)  # NaNs sort last
+            z[~((z >= ref - gate) & (z <= ref + gate_far))] = np.nan
+    z.sort(axis=1)  # NaNs sort last
     n = np.sum(np.isfinite(z), axis=1)
     out = np.full(z.shape[0], np.nan)
     ok = n > 0

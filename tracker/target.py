@@ -80,12 +80,20 @@ def box_depths(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, grid: i
     ``ref`` and ``gate`` > 0 samples more than ``gate`` nearer than ``ref`` do not count (an
     occluder in front of the target is not its surface), nor those more than ``gate_far``
     behind it."""
-    z = sample_image(depth, centres, half * core, grid, np.nan)
+    return _row_quantiles(sample_image(depth, centres, half * core, grid, np.nan), quantile,
+                          ref, gate, gate_far)
+
+
+def _row_quantiles(z: np.ndarray, quantile: float, ref: float | None = None,
+                   gate: float = 0.0, gate_far: float = math.inf) -> np.ndarray:
+    """:func:`box_depths` on depth samples ``z`` (N, G) already taken (left unchanged)."""
     if ref is not None and gate > 0:
         with np.errstate(invalid="ignore"):
-            z[~((z >= ref - gate) & (z <= ref + gate_far))] = np.nan
-    z.sort(axis=1)  # NaNs sort last
-    n = np.sum(np.isfinite(z), axis=1)
+            z = np.where((z >= ref - gate) & (z <= ref + gate_far), z, np.nan)
+        z.sort(axis=1)  # NaNs sort last
+    else:
+        z = np.sort(z, axis=1)
+    n = np.count_nonzero(np.isfinite(z), axis=1)
     out = np.full(z.shape[0], np.nan)
     ok = n > 0
     if ok.any():
@@ -216,14 +224,16 @@ class TargetTracker:
         good = s.score >= o.lost_bc and s.fg_share >= o.min_foreground
         s.misses = 0 if good else s.misses + 1
         if depth is not None:
-            z = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
-                           o.depth_quantile)[0]
+            # the estimate's box is sampled once for both readings of its depth
+            ze = sample_image(depth, est[None, :2], eh[None, :] * o.depth_core, o.depth_grid,
+                              np.nan)
+            z = _row_quantiles(ze, o.depth_quantile)[0]
             if o.occluder_gate_m > 0 and s.depth is not None:
                 # the median of the samples within the gate on either side of the tracked
                 # depth: an occluder creeping nearer (a hand raised to the face) or the wall
                 # behind moves it only while it covers half the box
-                zg = box_depths(depth, est[None, :2], eh[None, :], o.depth_grid, o.depth_core,
-                                0.5, s.depth, o.occluder_gate_m, o.occluder_gate_m)[0]
+                zg = _row_quantiles(ze, 0.5, s.depth, o.occluder_gate_m,
+                                    o.occluder_gate_m)[0]
                 z = zg if np.isfinite(zg) else z
             # a jump beyond depth_jump_m is not the target moving (30 frames a second) but its
             # box seeing past it (edges, holes, depth offset from colour): ignored

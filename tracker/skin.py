@@ -136,13 +136,22 @@ def _kmeans(pts: np.ndarray, k: int, iters: int, rng: np.random.Generator,
 def _lloyd(pts: np.ndarray, centres: np.ndarray, iters: int) -> np.ndarray:
     k = len(centres)
     lab = np.zeros(len(pts), np.intp)
+    # squared distances as dx^2 + dy^2 on the coordinate columns: the same sums as summing
+    # the (M, k, 2) squares over their last axis, without the 3-D temporaries
+    px, py = pts[:, 0:1], pts[:, 1:2]
+    wx, wy = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
     for _ in range(iters):
-        d = np.sum((pts[:, None, :] - centres[None]) ** 2, axis=2)
-        lab = np.argmin(d, axis=1)
-        for j in range(k):
-            sel = lab == j
-            if sel.any():
-                centres[j] = pts[sel].mean(axis=0)
+        dx = px - centres[None, :, 0]
+        dy = py - centres[None, :, 1]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        lab = np.argmin(dx, axis=1)
+        # each cluster's mean by bincount: the same in-order sums as pts[lab == j].mean(axis=0)
+        n = np.bincount(lab, minlength=k)
+        has = n > 0
+        centres[has, 0] = np.bincount(lab, weights=wx, minlength=k)[has] / n[has]
+        centres[has, 1] = np.bincount(lab, weights=wy, minlength=k)[has] / n[has]
     return lab
 
 

@@ -91,8 +91,8 @@ def predict(particles: np.ndarray, model: MotionModel, rng: np.random.Generator)
     ds = rng.normal(0.0, model.scale_noise, n)
     p[:, SX] *= np.exp(ds + rng.normal(0.0, model.scale_noise * 0.5, n))
     p[:, SY] *= np.exp(ds + rng.normal(0.0, model.scale_noise * 0.5, n))
-    np.clip(p[:, SX], model.min_scale, model.max_scale, out=p[:, SX])
-    np.clip(p[:, SY], model.min_scale, model.max_scale, out=p[:, SY])
+    sc = p[:, SX:SY + 1]  # (np.clip's own overhead is most of its cost at this size)
+    np.minimum(np.maximum(sc, model.min_scale, out=sc), model.max_scale, out=sc)
     return p
 
 

@@ -192,7 +192,8 @@ class TargetTracker:
         if o.depth_scale and depth is not None and s.depth is not None and s.depth0:
             k = s.depth0 / max(s.depth, 1e-3)
             jitter = np.exp(self.rng.normal(0.0, o.motion.scale_noise, (p.shape[0], 2)))
-            p[:, pf.SX:pf.SY + 1] = np.clip(k * jitter, o.motion.min_scale, o.motion.max_scale)
+            p[:, pf.SX:pf.SY + 1] = np.minimum(np.maximum(k * jitter, o.motion.min_scale),
+                                               o.motion.max_scale)
         centres, half = self.boxes(p)
         hists = box_histograms(bins, centres, half, self.hist)
         bc = bhattacharyya(s.model[None, :], hists)

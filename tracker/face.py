@@ -49,6 +49,10 @@ class FaceOptions:
     #: while the frontal cascade finds nothing, the profile cascade (twice: it is one-sided) is
     #: tried on one frame in this many (it triples a search's cost)
     profile_every: int = 2
+    #: the tracker's acquisition searches try the profile cascade's two orientations on two
+    #: consecutive frames (each still once in profile_every frames) instead of both on one
+    #: (a walk-in frame cost a frontal search plus two profile searches: 20-40 ms)
+    profile_alternate: bool = True
     #: detections in consecutive searches (same place, widths within confirm_size_ratio) that
     #: start the head on the foreground (the tracker's schedule)
     confirm_foreground: int = 1
@@ -213,14 +217,16 @@ class FaceDetector:
                         foreground: np.ndarray | None = None,
                         use_profile: bool = False,
                         scale_factor: float | None = None,
-                        parts: bool = False) -> list[FaceDetection]:
+                        parts: bool = False,
+                        profile_flips: tuple[bool, ...] = (False, True)) -> list[FaceDetection]:
         """Faces in each region with a width in the region's plausible range (narrowed to the
         options' ``min_face_frac``/``max_face_frac`` of the image width), largest first, with
         overlapping detections merged. ``foreground``: a bool mask of any resolution (it is
         sampled at the face box's place); a face must be ``min_foreground`` on it.
         ``scale_factor``: the pyramid's step for this search (default the options').
         ``parts``: down to ``min_part_frac`` of the image width (face parts) instead of
-        ``min_face_frac``."""
+        ``min_face_frac``. ``profile_flips``: the profile cascade's orientations tried (False:
+        as is, True: mirrored; it is one-sided)."""
         import cv2
 
         o = self.options
@@ -263,7 +269,7 @@ class FaceDetector:
                                                minSize=(mn, mn), maxSize=(mx, mx))
             here += [(np.asarray(b, float), False) for b in (r if len(r) else [])]
             if not here and use_profile and self._profile is not None:
-                for flip in (False, True):
+                for flip in profile_flips:
                     g = grey[:, ::-1].copy() if flip else grey
                     r = self._profile.detectMultiScale(g, scaleFactor=sf,
                                                        minNeighbors=o.min_neighbors,

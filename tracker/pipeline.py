@@ -687,10 +687,17 @@ class Tracker:
                                      lo_w, hi_w, fo.region_pad, ref=(0, 0, self.W, self.H))
         else:
             regions = [Region(0, 0, self.W, self.H)]
-        profile = (o.use_profile and (recovering or fg_ready)
-                   and self._frames % fo.profile_every == 0)
+        profile = o.use_profile and (recovering or fg_ready)
+        phase = self._frames % fo.profile_every
+        if fo.profile_alternate and fo.profile_every >= 2:
+            # the two orientations on consecutive frames (each still once in profile_every
+            # frames): no frame pays for both
+            profile, flips = profile and phase < 2, (phase == 1,)
+        else:
+            profile, flips = profile and phase == 0, (False, True)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
-                                         use_profile=profile, parts=parts)
+                                         use_profile=profile, parts=parts,
+                                         profile_flips=flips)
         if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
             dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
         if depth_w is not None:

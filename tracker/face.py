@@ -49,9 +49,9 @@ class FaceOptions:
     #: while the frontal cascade finds nothing, the profile cascade (twice: it is one-sided) is
     #: tried on one frame in this many (it triples a search's cost)
     profile_every: int = 2
-    #: the tracker's acquisition searches try the profile cascade's two orientations on two
-    #: consecutive frames (each still once in profile_every frames) instead of both on one
-    #: (a walk-in frame cost a frontal search plus two profile searches: 20-40 ms)
+    #: the tracker's acquisition searches leave the profile cascade's mirrored orientation
+    #: to the next search (the same work) instead of both after a failed frontal search on
+    #: one frame (a walk-in frame cost a frontal search plus two profile searches: 20-40 ms)
     profile_alternate: bool = True
     #: detections in consecutive searches (same place, widths within confirm_size_ratio) that
     #: start the head on the foreground (the tracker's schedule)

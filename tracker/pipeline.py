@@ -688,16 +688,20 @@ class Tracker:
         else:
             regions = [Region(0, 0, self.W, self.H)]
         profile = o.use_profile and (recovering or fg_ready)
-        phase = self._frames % fo.profile_every
-        if fo.profile_alternate and fo.profile_every >= 2:
-            # the two orientations on consecutive frames (each still once in profile_every
-            # frames): no frame pays for both
-            profile, flips = profile and phase < 2, (phase == 1,)
+        mirror_next = getattr(self, "_mirror_next", False)
+        self._mirror_next = False
+        if fo.profile_alternate and mirror_next:
+            flips = (True,)  # the mirrored half of the last search's profile cascade
         else:
-            profile, flips = profile and phase == 0, (False, True)
+            profile = profile and self._frames % fo.profile_every == 0
+            flips = (False,) if fo.profile_alternate else (False, True)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
                                          use_profile=profile, parts=parts,
                                          profile_flips=flips)
+        # profile_alternate: a search whose frontal and as-is profile cascades found nothing
+        # leaves the mirrored profile search to the next one (the same work as both on one
+        # frame, but no frame pays for both)
+        self._mirror_next = profile and flips == (False,) and not dets
         if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
             dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
         if depth_w is not None:

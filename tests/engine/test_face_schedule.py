@@ -1,5 +1,5 @@
-"""The profile cascade's schedule: its two orientations are searched on consecutive frames
-(profile_alternate), never both in one frame, each once in profile_every frames."""
+"""The profile cascade's schedule: with profile_alternate its mirrored orientation is left to
+the search after the one that tried it as is, never both in one frame."""
 
 from dataclasses import replace
 
@@ -71,9 +71,14 @@ def test_tracker_spreads_the_profile_orientations_over_frames(walk_in, alternate
         tr.process(f)
     assert len(calls) >= 4  # the walk-in was searched with the profile cascade
     every = o.face.profile_every
-    for frame, flips in calls:
+    for i, (frame, flips) in enumerate(calls):
         if alternate:
-            assert flips == (frame % every == 1,)  # one orientation, by the frame's phase
+            # one orientation a frame: as is on the schedule's frames, mirrored on the next
+            # search after one (that found nothing)
+            if flips == (True,):
+                assert i > 0 and calls[i - 1][1] == (False,) and calls[i - 1][0] < frame
+            else:
+                assert flips == (False,) and frame % every == 0
         else:
             assert flips == (False, True) and frame % every == 0
     if alternate:

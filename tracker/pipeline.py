@@ -696,10 +696,21 @@ class Tracker:
                                      lo_w, hi_w, fo.region_pad, ref=(0, 0, self.W, self.H))
         else:
             regions = [Region(0, 0, self.W, self.H)]
-        profile = (o.use_profile and (recovering or fg_ready)
-                   and self._frames % fo.profile_every == 0)
+        profile = o.use_profile and (recovering or fg_ready)
+        mirror_next = getattr(self, "_mirror_next", False)
+        self._mirror_next = False
+        if fo.profile_alternate and mirror_next:
+            flips = (True,)  # the mirrored half of the last search's profile cascade
+        else:
+            profile = profile and self._frames % fo.profile_every == 0
+            flips = (False,) if fo.profile_alternate else (False, True)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
-                                         use_profile=profile, parts=parts)
+                                         use_profile=profile, parts=parts,
+                                         profile_flips=flips)
+        # profile_alternate: a search whose frontal and as-is profile cascades found nothing
+        # leaves the mirrored profile search to the next one (the same work as both on one
+        # frame, but no frame pays for both)
+        self._mirror_next = profile and flips == (False,) and not dets
         if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
             dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
         if depth_w is not None:

@@ -39,6 +39,10 @@ ALLOWED_SUBPROCESS = {
     # the studio's developer bench (--against REV): git ls-tree / git show with an argv list, the
     # revision from its own command line, never from a file
     ("tracker/synth/bench.py", "load_revision"),
+    # bench accuracy|speed --against REV: git with an argv list (the revision from the command
+    # line), and this Python on a fixed boot snippet of the module with the exported tree
+    ("tracker/commands/ab.py", "_git"),
+    ("tracker/commands/ab.py", "run_child"),
 }
 
 

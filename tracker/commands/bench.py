@@ -388,7 +388,9 @@ def run_speed(args) -> int:
           f"frames held in memory, about "
           f"{sum(f.color.nbytes + (0 if f.depth is None else f.depth.nbytes) + (0 if f.right is None else f.right.nbytes) for f in frames) / 2**20:.0f} MB)")
     if getattr(args, "json", False):  # the figures for `bench speed --against` (ab.py)
-        print(__import__("json").dumps(_speed_record(args, rows, piped)))
+        import json
+
+        print(json.dumps(_speed_record(args, rows, piped)))
     return 0
 
 

@@ -113,6 +113,17 @@ class HeadBoxOptions:
     #: a frame whose estimated box has less support than this is a miss (the head's depth
     #: has left the box: the person walked out and the box sits on the wall)
     min_support: float = 0.2
+    #: (with depth and a foreground) every frame the box's centre column moves this share of
+    #: the way to the middle of the head's silhouette at its depth (within support_gate_m;
+    #: :func:`outline_centre`: the rows of the head's upper 60 % below the crown), where that
+    #: outline is clear (0: off). A head's colour is not symmetric once it turns (the face on
+    #: one side, hair on the other) and its silhouette is wider in profile (a head is 1.25x
+    #: longer than broad) than the metric box: the colour box slid to the face's side
+    outline_gain: float = 0.0
+    #: ...counting the rows whose extent is outline_widths head widths (wider: a hand or an
+    #: arm touches the head there; narrower: no head), clear when outline_min_rows of them do
+    outline_widths: tuple[float, float] = (0.4, 1.3)
+    outline_min_rows: float = 0.5
 
     def __post_init__(self) -> None:
         if min(self.profile_w, self.profile_h, self.head_width_m) <= 0:
@@ -128,6 +139,10 @@ class HeadBoxOptions:
                 or self.support_grid < 2 or not 0 < self.support_core <= 1:
             raise ValueError("HeadBoxOptions: support_weight in [0, 1], support_gate_m > 0, "
                              "support_grid >= 2, support_core in (0, 1]")
+        if not 0 <= self.outline_gain <= 1 or not 0 < self.outline_min_rows <= 1 \
+                or not 0 < self.outline_widths[0] < self.outline_widths[1]:
+            raise ValueError("HeadBoxOptions: outline_gain in [0, 1], outline_min_rows in "
+                             "(0, 1], outline_widths (lo, hi) with 0 < lo < hi")
         if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
             raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
 
@@ -261,3 +276,52 @@ def silhouette_head(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w:
     cx = float(np.median((left + right) / 2.0)) + x0
     cx = float(np.clip(cx, sx - 0.5 * head_w, sx + 0.5 * head_w))
     return (cx, y0 + top + hh / 2.0, head_w / 2.0, hh / 2.0)
+
+
+def outline_centre(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w: float,
+                   head_h: float, gate_m: float, widths: tuple[float, float] = (0.4, 1.3),
+                   min_rows: float = 0.5) -> float | None:
+    """The middle column of the head's silhouette round ``seed`` (x, y: the tracked head's
+    centre), or None where its outline is not clear.
+
+    The silhouette is ``mask`` within ``gate_m`` of the head's depth ``z``; its 8-connected
+    part under the seed; the crown is the part's top row over the seed's columns (within
+    half a head width). The rows of the head's upper 60 % below the crown (above the ears:
+    no neck, no shoulders) count where their extent is ``widths`` head widths (``head_w``
+    pixels): a row where a hand or an arm at the head's depth touches the head is wider, a
+    row of a hand alone narrower. The outline is clear when at least ``min_rows`` of those
+    rows count; the middle is the median of their midpoints."""
+    import cv2
+
+    H, W = mask.shape
+    sx, sy = float(seed[0]), float(seed[1])
+    x0, x1 = int(max(0, math.floor(sx - 1.2 * head_w))), int(min(W, math.ceil(sx + 1.2 * head_w) + 1))
+    y0, y1 = int(max(0, math.floor(sy - 1.2 * head_h))), int(min(H, math.ceil(sy) + 1))
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    with np.errstate(invalid="ignore"):
+        m = mask[y0:y1, x0:x1] & (np.abs(depth[y0:y1, x0:x1] - z) <= gate_m)
+    n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
+    if n < 2:
+        return None
+    ix, iy = int(round(sx)) - x0, min(int(round(sy)) - y0, y1 - y0 - 1)
+    r = max(1, int(round(0.25 * head_w)))
+    near = lab[max(0, iy - r):iy + 1, max(0, ix - r):ix + r + 1]
+    near = near[near > 0]
+    if near.size == 0:
+        return None
+    part = lab == int(np.bincount(near).argmax())
+    c0, c1 = max(0, ix - int(round(0.5 * head_w))), ix + int(round(0.5 * head_w)) + 1
+    rows = np.flatnonzero(part[:, c0:c1].any(axis=1))
+    if rows.size == 0 or (rows[0] == 0 and y0 > 0):
+        return None  # no crown in the window: the part reaches above the head
+    top = int(rows[0])
+    band = part[top:top + max(2, int(round(0.6 * head_h)))]
+    have = band.any(axis=1)
+    left = np.argmax(band, axis=1)
+    right = band.shape[1] - 1 - np.argmax(band[:, ::-1], axis=1)
+    width = right - left + 1
+    ok = have & (width >= widths[0] * head_w) & (width <= widths[1] * head_w)
+    if ok.sum() < min_rows * band.shape[0]:
+        return None
+    return float(np.median((left[ok] + right[ok]) / 2.0)) + x0

@@ -610,6 +610,17 @@ class Tracker:
             if share < hbo.min_support:  # the box holds no head: a miss
                 s.misses = max(s.misses, misses + 1)
                 self._head_off = True
+        if (hbo.outline_gain > 0 and depth_w is not None and fg_w is not None
+                and s.depth is not None and not self._head_off and not self.head.lost):
+            # the head's centre column: the middle of its silhouette at its depth
+            from .head import outline_centre
+
+            b = self.head.box()
+            cx = outline_centre(fg_w, depth_w, s.depth, tuple(s.estimate[:2]), b[2], b[3],
+                                hbo.support_gate_m, hbo.outline_widths, hbo.outline_min_rows)
+            if cx is not None:
+                self.head.adjust((cx, float(s.estimate[1])), (b[2] / 2, b[3] / 2),
+                                 hbo.outline_gain)
         self._last_head = self.head.box()
         if s.depth is not None:
             self._last_head_depth = s.depth

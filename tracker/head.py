@@ -119,11 +119,16 @@ class HeadBoxOptions:
     #: outline is clear (0: off). A head's colour is not symmetric once it turns (the face on
     #: one side, hair on the other) and its silhouette is wider in profile (a head is 1.25x
     #: longer than broad) than the metric box: the colour box slid to the face's side
-    outline_gain: float = 0.0
+    outline_gain: float = 0.5
     #: ...counting the rows whose extent is outline_widths head widths (wider: a hand or an
     #: arm touches the head there; narrower: no head), clear when outline_min_rows of them do
     outline_widths: tuple[float, float] = (0.4, 1.3)
     outline_min_rows: float = 0.5
+    #: ...with the depth of these sources only: a depth camera's silhouette edges are the
+    #: colour's; a stereo matcher's (left-view disparity, block matching) spill the head's
+    #: depth onto the wall on its left by about half a block, so the outline's middle is
+    #: pulled that way (studio stereo fast: 5.8 -> 7.0 px seed 7, 3.1 -> 3.8 seed 11)
+    outline_kinds: tuple[str, ...] = ("rgbd",)
 
     def __post_init__(self) -> None:
         if min(self.profile_w, self.profile_h, self.head_width_m) <= 0:
@@ -143,6 +148,9 @@ class HeadBoxOptions:
                 or not 0 < self.outline_widths[0] < self.outline_widths[1]:
             raise ValueError("HeadBoxOptions: outline_gain in [0, 1], outline_min_rows in "
                              "(0, 1], outline_widths (lo, hi) with 0 < lo < hi")
+        if not set(self.outline_kinds) <= {"rgbd", "stereo"}:
+            raise ValueError("HeadBoxOptions.outline_kinds: depth sources among 'rgbd', "
+                             "'stereo'")
         if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
             raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
 

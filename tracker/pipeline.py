@@ -610,7 +610,8 @@ class Tracker:
             if share < hbo.min_support:  # the box holds no head: a miss
                 s.misses = max(s.misses, misses + 1)
                 self._head_off = True
-        if (hbo.outline_gain > 0 and depth_w is not None and fg_w is not None
+        if (hbo.outline_gain > 0 and self.calibration.kind in hbo.outline_kinds
+                and depth_w is not None and fg_w is not None
                 and s.depth is not None and not self._head_off and not self.head.lost):
             # the head's centre column: the middle of its silhouette at its depth
             from .head import outline_centre

@@ -57,6 +57,68 @@ def test_outline_centre_refuses_what_has_no_clear_head_outline():
     assert outline_centre(m4, d4, 1.5, (100.0, 80.0), 34.0, 44.0, 0.15) is None
 
 
-def test_outline_gain_validates():
+def test_outline_options_validate():
     with pytest.raises(ValueError):
         HeadBoxOptions(outline_gain=1.5)
+    with pytest.raises(ValueError):
+        HeadBoxOptions(outline_widths=(1.3, 0.4))
+    with pytest.raises(ValueError):
+        HeadBoxOptions(outline_kinds=("mono",))
+
+
+def _kinect_head_column_offsets(root, options):
+    """Per frame of the real Kinect recording (depth NOT registered to colour: its
+    silhouette is offset), the tracked head's column minus the middle of the person mask's
+    head (the mask's rows in the upper 60 % of a head height below its top)."""
+    from dataclasses import replace
+
+    from tracker.calib import Calibration
+    from tracker.pipeline import Tracker
+
+    from .test_pipeline_real import KINECT, _kinect_frames
+
+    cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
+    cal = replace(cal, K=np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]]))
+    tr = Tracker(cal, options, seed=0)
+    out = []
+    for frame, mask in _kinect_frames(root / KINECT, True):
+        h = tr.process(frame).joints["head"]
+        if h is None:
+            continue
+        top = int(np.nonzero(mask)[0].min())
+        band = mask[top:int(top + 0.6 * tr.head.box()[3] / tr.scale)]
+        mids = [(np.flatnonzero(r)[0] + np.flatnonzero(r)[-1]) / 2 for r in band if r.any()]
+        out.append(h.uv[0] - float(np.median(mids)))
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_real_kinect_head_column_follows_the_heads_outline(shared_data):
+    """The real Kinect recording (the person turns round; unregistered depth): the head's
+    column lies nearer the middle of the person's head with the outline than without
+    (measured 3.4 vs 4.9 px mean, 97 frames tracked of 100)."""
+    from dataclasses import replace
+
+    from tracker.pipeline import TrackerOptions
+
+    o = TrackerOptions()
+    on = _kinect_head_column_offsets(shared_data, o)
+    off = _kinect_head_column_offsets(
+        shared_data, replace(o, head_box=replace(o.head_box, outline_gain=0.0)))
+    assert len(on) >= 95
+    assert np.mean(np.abs(on)) <= 4.0
+    assert np.mean(np.abs(on)) < np.mean(np.abs(off))
+
+
+@pytest.mark.slow
+def test_studio_fast_head_within_three_pixels_on_rgbd():
+    """Rendered studio scene ``fast`` (RGB-D, seed 7): the head turns while the person moves;
+    the colour box slid towards the face's side (3.3 px mean before the outline; 2.4 now)."""
+    from tracker.commands.bench import render, track_frames
+    from tracker.evaluation import evaluate
+
+    cal, frames, gt, labels, fps = render("fast", "rgbd", 300)
+    rep = evaluate(gt, [r.frame_json() for r in track_frames(cal, frames, "default")], fps=fps)
+    head = rep.joints["head"]
+    assert head.accuracy >= 0.98 and head.mean_px <= 3.0
+    assert rep.worst_acquisition <= 30 and rep.phantom_heads == 0

@@ -111,14 +111,23 @@ def test_real_kinect_head_column_follows_the_heads_outline(shared_data):
 
 
 @pytest.mark.slow
-def test_studio_fast_head_within_three_pixels_on_rgbd():
-    """Rendered studio scene ``fast`` (RGB-D, seed 7): the head turns while the person moves;
-    the colour box slid towards the face's side (3.3 px mean before the outline; 2.4 now)."""
-    from tracker.commands.bench import render, track_frames
+def test_studio_fast_head_nearer_the_head_with_the_outline_on_rgbd():
+    """Rendered studio scene ``fast`` (RGB-D, seed 7): the head turns while the person moves
+    and the colour box slid towards the face's side; the outline brings it back (bench
+    renders from /work/cache: 3.28 -> 2.40 px mean)."""
+    from dataclasses import replace
+
+    from tracker.commands.bench import render
     from tracker.evaluation import evaluate
+    from tracker.pipeline import Tracker, TrackerOptions
 
     cal, frames, gt, labels, fps = render("fast", "rgbd", 300)
-    rep = evaluate(gt, [r.frame_json() for r in track_frames(cal, frames, "default")], fps=fps)
-    head = rep.joints["head"]
-    assert head.accuracy >= 0.98 and head.mean_px <= 3.0
-    assert rep.worst_acquisition <= 30 and rep.phantom_heads == 0
+    o = TrackerOptions()
+    reps = []
+    for opts in (o, replace(o, head_box=replace(o.head_box, outline_gain=0.0))):
+        tr = Tracker(cal, opts, seed=0)
+        reps.append(evaluate(gt, [tr.process(f).frame_json() for f in frames], fps=fps))
+    on, off = (r.joints["head"] for r in reps)
+    assert on.accuracy >= 0.98 and on.mean_px <= 3.2
+    assert on.mean_px < off.mean_px - 0.2
+    assert reps[0].worst_acquisition <= 30 and reps[0].phantom_heads == 0

@@ -97,6 +97,12 @@ class HandFinderOptions:
     # ...and a skin region with depth for less than this share of its pixels is a gap seen
     # past the body (depth shadows between the legs, beside the arms), not a hand
     min_depth_share: float = 0.2
+    # a hand is a blob, not a line: the skin mask is opened with a disc of sliver_px pixels
+    # (0 or 1: off). Colours mixed at the person's outline (a blue shirt against a beige wall:
+    # anti-aliasing, demosaicing, stereo's wall pixels beside the body) are skin-coloured lines
+    # 1-2 px wide whatever the person's size, and their ends held a hand tracker (stereo
+    # `intruder` seed 11: the right hand sat on the arm's outline for 180 frames)
+    sliver_px: int = 3
     # the reported hand point is the palm's centre (palm_centre) of the skin region under the
     # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
     palm_point: bool = True
@@ -183,9 +189,10 @@ class HandFinderOptions:
                              "in (0, 1], clothes_front_m, reach_m >= 0")
         if self.neck_below < 0 or self.neck_width < 0 or self.forehead < 0 \
                 or self.front_gap_m <= 0 \
-                or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1:
-            raise ValueError("HandFinderOptions: neck_below, neck_width >= 0, front_gap_m, "
-                             "behind_m > 0")
+                or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1 \
+                or self.sliver_px < 0:
+            raise ValueError("HandFinderOptions: neck_below, neck_width, sliver_px >= 0, "
+                             "front_gap_m, behind_m > 0")
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \
@@ -476,6 +483,9 @@ class HandFinder:
             if pix is not None and has_depth:  # (the list serves the depth rules below)
                 keep = ~zone[pix]
                 pix = (pix[0][keep], pix[1][keep])
+        if self.options.sliver_px > 1:
+            m = self._no_slivers(m)
+            pix = None
         if depth is not None and head_depth is not None and depth.shape == m.shape:
             # on the skin pixels only (a few % of the image), one list for all three rules
             ys, xs = pix if pix is not None else np.nonzero(m)
@@ -503,6 +513,15 @@ class HandFinder:
                     m[ys[drop], xs[drop]] = False
         self.last_mask = m
         return m
+
+    def _no_slivers(self, m: np.ndarray) -> np.ndarray:
+        """``m`` opened with a ``sliver_px`` disc: skin-coloured lines 1-2 px wide (colours
+        mixed at the person's outline) are no hand."""
+        import cv2
+
+        k = self.options.sliver_px
+        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        return cv2.morphologyEx(m.view(np.uint8), cv2.MORPH_OPEN, ker).view(bool)
 
     def process(self, m: np.ndarray, hand_half: float,
                 shoulders: dict[str, tuple[float, float]],

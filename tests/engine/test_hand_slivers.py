@@ -1,0 +1,102 @@
+"""A hand is a blob, not a line: skin-coloured lines 1-2 px wide along the person's outline
+(colours mixed where a shirt meets the wall) are dropped from the skin mask, hands are kept
+(synthetic ground truth, then real photos of hands)."""
+
+import numpy as np
+import pytest
+
+from tracker.hands import HandFinder, HandFinderOptions
+from tracker.histogram import colour_index
+from tracker.skin import SkinModel
+
+from ._blobs import SHIRT, SKIN, background, draw_blob
+
+FACE = (142.0, 38.0, 36.0, 44.0)  # x, y, w, h (working pixels)
+
+
+def _scene(rng, width):
+    """A person (shirt, face) with a hand beside the body and a skin-coloured line ``width``
+    px wide along the shirt's left outline, from the shoulder down."""
+    img = background(rng)
+    fg = np.zeros(img.shape[:2], bool)
+    draw_blob(img, (160, 150), (60, 90), SHIRT, rng, fg)  # body
+    draw_blob(img, (160, 60), (18, 22), SKIN, rng, fg)  # face
+    hand = draw_blob(img, (250, 190), (9, 11), SKIN, rng, fg)
+    line = np.zeros(fg.shape, bool)
+    yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    edge = 160 - 60 * np.sqrt(np.clip(1 - ((yy - 150) / 90.0) ** 2, 0, 1))  # the outline's x
+    line |= (xx >= np.floor(edge)) & (xx < np.floor(edge) + width) & (yy > 100) & (yy < 220)
+    img[line] = np.clip(np.asarray(SKIN) + rng.integers(-8, 9, (int(line.sum()), 3)), 0, 255)
+    fg |= line
+    return img, fg, hand, line
+
+
+def _mask(img, fg, options=None):
+    skin = SkinModel.from_face(img, FACE)
+    return HandFinder(options).skin_mask(skin.lut(5), colour_index(img, 5), fg, FACE)
+
+
+@pytest.mark.parametrize("width", [1, 2])
+def test_a_skin_coloured_line_along_the_outline_is_no_hand(rng, width):
+    img, fg, hand, line = _scene(rng, width)
+    off = _mask(img, fg, HandFinderOptions(sliver_px=0))
+    assert off[line].mean() > 0.8  # the line is skin-coloured: only the shape rule drops it
+    m = _mask(img, fg)
+    assert m[line].mean() < 0.05
+    assert m[hand].mean() > 0.85  # the hand (a blob) stays
+    # ...and its hand points: the finder sees one region, the hand
+    f = HandFinder()
+    tips = f.tips(_mask(img, fg), 8.0, {"left": (200.0, 95.0), "right": (120.0, 95.0)})
+    assert len(tips) == 1 and np.hypot(tips[0][0] - 250, tips[0][1] - 190) < 4
+    f_off = HandFinder(HandFinderOptions(sliver_px=0))
+    assert len(f_off.tips(off, 8.0, {"left": (200.0, 95.0), "right": (120.0, 95.0)})) == 2
+
+
+def test_a_forearm_three_pixels_wide_is_kept():
+    m = np.zeros((60, 80), bool)
+    m[10:50, 30:33] = True  # a thin but real limb, 3 px wide
+    m[5:15, 50:60] = True
+    out = HandFinder()._no_slivers(m)
+    assert out[10:50, 30:33].mean() > 0.6 and out[5:15, 50:60].mean() > 0.8
+    m2 = np.zeros((60, 80), bool)
+    m2[10:50, 30:32] = True  # 2 px: a sliver
+    assert not HandFinder()._no_slivers(m2).any()
+
+
+def test_sliver_px_is_validated():
+    with pytest.raises(ValueError):
+        HandFinderOptions(sliver_px=-1)
+    HandFinderOptions(sliver_px=0)  # off
+
+
+def test_real_hands_keep_their_skin(shared_data):
+    # real photos of raised open hands (mediapipe's gesture test data, class "four") at the
+    # tracker's working width (320 px): the skin model from the Haar face; the largest skin
+    # region off the face and neck (the hand) keeps most of its pixels after the rule
+    import cv2
+
+    casc = cv2.CascadeClassifier(cv2.data.haarcascades + "haarcascade_frontalface_default.xml")
+    paths = sorted((shared_data / "hand_gesture_photos_mediapipe" / "four").glob("*.jpg"))
+    assert len(paths) >= 8
+    kept = []
+    for p in paths:
+        img = cv2.imread(str(p))
+        s = 320 / img.shape[1]
+        img = cv2.resize(img, (320, int(round(img.shape[0] * s))))
+        faces = casc.detectMultiScale(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), 1.1, 5,
+                                      minSize=(30, 30))
+        if len(faces) == 0:
+            continue
+        x, y, w, h = (float(v) for v in max(faces, key=lambda f: f[2]))
+        lut = SkinModel.from_face(img, (x, y, w, h)).lut(5)
+        index = colour_index(img, 5)
+        raw = HandFinder(HandFinderOptions(sliver_px=0)).skin_mask(lut, index, None,
+                                                                   (x, y, w, h))
+        m = HandFinder().skin_mask(lut, index, None, (x, y, w, h))
+        n, lab, st, _ = cv2.connectedComponentsWithStats(raw.view(np.uint8))
+        if n < 2:
+            continue
+        hand = lab == 1 + int(np.argmax(st[1:, cv2.CC_STAT_AREA]))
+        kept.append(m[hand].mean())
+    assert len(kept) >= 6
+    assert np.median(kept) > 0.85 and min(kept) > 0.6

@@ -103,6 +103,12 @@ class HandFinderOptions:
     # 1-2 px wide whatever the person's size, and their ends held a hand tracker (stereo
     # `intruder` seed 11: the right hand sat on the arm's outline for 180 frames)
     sliver_px: int = 3
+    # a hand tracker farther than tip_reach hand sizes from its region's hand point (the tip
+    # it is pulled to) counts as on no region's end (notip_frames later it is lost and found
+    # again): on stereo `leave` (seed 7) the right hand's tracker sat mid-forearm for 70
+    # frames, 1.5 hand sizes from the arm's end, while the other tracker held that end and a
+    # stray skin speck within the gate kept it alive. 0: any hand point within the gate
+    tip_reach: float = 1.0
     # the reported hand point is the palm's centre (palm_centre) of the skin region under the
     # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
     palm_point: bool = True
@@ -190,8 +196,8 @@ class HandFinderOptions:
         if self.neck_below < 0 or self.neck_width < 0 or self.forehead < 0 \
                 or self.front_gap_m <= 0 \
                 or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1 \
-                or self.sliver_px < 0:
-            raise ValueError("HandFinderOptions: neck_below, neck_width, sliver_px >= 0, "
+                or self.sliver_px < 0 or self.tip_reach < 0:
+            raise ValueError("HandFinderOptions: neck_below, neck_width, sliver_px, tip_reach >= 0, "
                              "front_gap_m, behind_m > 0")
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")

@@ -1028,6 +1028,18 @@ class Tracker:
                   int(max(0, x)):int(max(0, min(W, x + w)))]
         return float(patch.mean()) if patch.size else 0.0
 
+    def _at_tip(self, trk, tip, half: float) -> bool:
+        """(hands helper's hook in _track_hands) A hand tracker is on its skin region's hand
+        point when its estimate lies within ``tip_reach`` hand sizes of it: pulled by the
+        point (``tip_weight``), a tracker on the hand reaches it in a few frames; one that
+        stays away sits on something else (mid-forearm, the other arm) even though a hand
+        point lies within the gate."""
+        r = self.finder.options.tip_reach
+        if r <= 0:
+            return True
+        e = trk.state.estimate
+        return math.hypot(e[0] - tip[0], e[1] - tip[1]) <= r * 2 * half
+
     def _track_hands(self, bins, depth_w, tips) -> None:
         o = self.options
         hb = self._face_box()
@@ -1052,7 +1064,8 @@ class Tracker:
                 on_face = self._on_face(trk, hb, depth_w) == "front"
                 # a hand is skin: a box with (almost) no skin pixels is on the clothes
                 skin_ok = self._skin_share(trk) >= o.hand_min_skin
-                self._notip[name] = (0 if ((tip is not None and skin_ok) or on_face)
+                self._notip[name] = (0 if ((tip is not None and skin_ok
+                                            and self._at_tip(trk, tip, half)) or on_face)
                                      else self._notip[name] + 1)
 
             def penalty(c, half, other=other, tip=tip):

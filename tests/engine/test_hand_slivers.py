@@ -1,6 +1,7 @@
 """A hand is a blob, not a line: skin-coloured lines 1-2 px wide along the person's outline
 (colours mixed where a shirt meets the wall) are dropped from the skin mask, hands are kept
-(synthetic ground truth, then real photos of hands)."""
+(synthetic ground truth, then real photos of hands); and a hand is at its region's hand point:
+a tracker that stays away from it is lost."""
 
 import numpy as np
 import pytest
@@ -63,9 +64,11 @@ def test_a_forearm_three_pixels_wide_is_kept():
     assert not HandFinder()._no_slivers(m2).any()
 
 
-def test_sliver_px_is_validated():
+def test_sliver_px_and_tip_reach_are_validated():
     with pytest.raises(ValueError):
         HandFinderOptions(sliver_px=-1)
+    with pytest.raises(ValueError):
+        HandFinderOptions(tip_reach=-0.5)
     HandFinderOptions(sliver_px=0)  # off
 
 
@@ -100,3 +103,38 @@ def test_real_hands_keep_their_skin(shared_data):
         kept.append(m[hand].mean())
     assert len(kept) >= 6
     assert np.median(kept) > 0.85 and min(kept) > 0.6
+
+
+def _stuck_hand(rng, tip_reach):
+    """A hand tracker on a bare forearm's middle (skin under it), its arm's hand point 1.5
+    hand sizes away (held by nothing the tracker could reach: a speck beside the arm)."""
+    from tracker.calib import Calibration
+    from tracker.histogram import HistogramOptions, bin_image
+    from tracker.pipeline import Tracker, TrackerOptions
+
+    cal = Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001)
+    o = TrackerOptions()
+    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(tip_reach=tip_reach)))
+    tr._hand_half = lambda: 8.0
+    img = background(rng)
+    draw_blob(img, (160, 60), (18, 22), SKIN, rng)  # the face
+    arm = draw_blob(img, (80, 170), (6, 40), SKIN, rng)  # a forearm, upright
+    index = colour_index(img, 5)
+    bins = bin_image(img, HistogramOptions(), None, index)
+    assert tr.head.init(bins, (160.0, 60.0), (20.0, 24.0))
+    tr.finder.last_mask = arm.copy()
+    skin_bins = bin_image(img, HistogramOptions(), arm, index)
+    tr.hands["left_hand"].init(skin_bins, (80.0, 170.0), (8.0, 8.0), None)
+    tip = (80.0 + 24.0, 170.0)  # 1.5 hand sizes (16 px) to the side, off the skin
+    alive = []
+    for _ in range(o.notip_frames + 2):
+        tr._track_hands(bins, None, [tip])
+        alive.append(tr.hands["left_hand"].active)
+    return alive
+
+
+def test_a_tracker_that_stays_away_from_its_hand_point_is_lost(rng):
+    alive = _stuck_hand(rng, 1.0)
+    assert alive[0] and not alive[-1]  # lost after notip_frames, found again by the finder
+    # ...while with any hand point within the gate counting (tip_reach 0) it stays there
+    assert all(_stuck_hand(np.random.default_rng(12345), 0.0))

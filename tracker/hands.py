@@ -491,7 +491,9 @@ class HandFinder:
                 pix = (pix[0][keep], pix[1][keep])
         if self.options.sliver_px > 1:
             m = self._no_slivers(m)
-            pix = None
+            if pix is not None:  # (the list kept in step: only the opened mask's pixels)
+                keep = m[pix]
+                pix = (pix[0][keep], pix[1][keep])
         if depth is not None and head_depth is not None and depth.shape == m.shape:
             # on the skin pixels only (a few % of the image), one list for all three rules
             ys, xs = pix if pix is not None else np.nonzero(m)

@@ -109,6 +109,13 @@ class HandFinderOptions:
     # frames, 1.5 hand sizes from the arm's end, while the other tracker held that end and a
     # stray skin speck within the gate kept it alive. 0: any hand point within the gate
     tip_reach: float = 1.0
+    #: sliver_px and tip_reach apply to these sources only (tracker.pipeline builds the finder
+    #: without them elsewhere). Measured with `bench accuracy --against` on seeds 7 and 11
+    #: (docs/tracker.md, Hands, session 5): on stereo, whose foreground holds wall pixels
+    #: beside the body, they gain 3.6 points of hand rate on the mean of both seeds (fast seed
+    #: 11 left 0 -> 87 %, intruder seed 11); on RGB-D, whose depth cuts the person at the
+    #: colour's edges, they lose 3.0 (sign seed 7 right 87 -> 57 %)
+    sliver_kinds: tuple[str, ...] = ("stereo", "mono")
     # the reported hand point is the palm's centre (palm_centre) of the skin region under the
     # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
     palm_point: bool = True
@@ -209,9 +216,11 @@ class HandFinderOptions:
         if self.neck_below < 0 or self.neck_width < 0 or self.forehead < 0 \
                 or self.front_gap_m <= 0 \
                 or self.behind_m <= 0 or not 0 <= self.min_depth_share <= 1 \
-                or self.sliver_px < 0 or self.tip_reach < 0:
+                or self.sliver_px < 0 or self.tip_reach < 0 \
+                or not set(self.sliver_kinds) <= {"rgbd", "stereo", "mono"}:
             raise ValueError("HandFinderOptions: neck_below, neck_width, sliver_px, tip_reach >= 0, "
-                             "front_gap_m, behind_m > 0")
+                             "front_gap_m, behind_m > 0, sliver_kinds among 'rgbd', 'stereo', "
+                             "'mono'")
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \

@@ -299,7 +299,10 @@ class Tracker:
             replace(options.foreground, use_depth=options.foreground.use_depth
                     and cal.kind != "mono"), self.W, self.H) if options.use_foreground else None
         self.face = FaceDetector(options.face)
-        self.finder = HandFinder(options.hand_finder, options.skin)
+        hf = options.hand_finder
+        if cal.kind not in hf.sliver_kinds:  # (measured per source: HandFinderOptions)
+            hf = replace(hf, sliver_px=0, tip_reach=0.0)
+        self.finder = HandFinder(hf, options.skin)
         self.head = HeadTracker(options.head, options.histogram, np.random.default_rng(head_ss))
         self.hands = {"left_hand": HandTracker("left", options.hand, options.histogram,
                                                np.random.default_rng(left_ss)),

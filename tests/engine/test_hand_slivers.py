@@ -114,7 +114,8 @@ def _stuck_hand(rng, tip_reach):
 
     cal = Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001)
     o = TrackerOptions()
-    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(tip_reach=tip_reach)))
+    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(
+        tip_reach=tip_reach, sliver_kinds=("rgbd", "stereo", "mono"))))
     tr._hand_half = lambda: 8.0
     img = background(rng)
     draw_blob(img, (160, 60), (18, 22), SKIN, rng)  # the face
@@ -138,3 +139,23 @@ def test_a_tracker_that_stays_away_from_its_hand_point_is_lost(rng):
     assert alive[0] and not alive[-1]  # lost after notip_frames, found again by the finder
     # ...while with any hand point within the gate counting (tip_reach 0) it stays there
     assert all(_stuck_hand(np.random.default_rng(12345), 0.0))
+
+
+def test_the_sliver_and_tip_reach_rules_apply_to_the_sources_they_were_measured_on():
+    """sliver_kinds: the finder of a source outside it is built without both rules (RGB-D by
+    default: measured worse there), the others keep them; a bad kind is refused."""
+    from tracker.calib import Calibration
+    from tracker.pipeline import Tracker, TrackerOptions
+
+    rgbd = Tracker(Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001))
+    mono = Tracker(Calibration.from_fov("mono", 320, 240, 60.0))
+    d = HandFinderOptions()
+    assert d.sliver_px > 1 and d.tip_reach > 0 and "rgbd" not in d.sliver_kinds
+    assert rgbd.finder.options.sliver_px == 0 and rgbd.finder.options.tip_reach == 0
+    assert mono.finder.options.sliver_px == d.sliver_px
+    assert mono.finder.options.tip_reach == d.tip_reach
+    on = Tracker(Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001),
+                 TrackerOptions(hand_finder=HandFinderOptions(sliver_kinds=("rgbd",))))
+    assert on.finder.options.sliver_px == d.sliver_px
+    with pytest.raises(ValueError):
+        HandFinderOptions(sliver_kinds=("kinect",))

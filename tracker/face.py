@@ -51,8 +51,12 @@ class FaceOptions:
     profile_every: int = 2
     #: the tracker's acquisition searches leave the profile cascade's mirrored orientation
     #: to the next search (the same work) instead of both after a failed frontal search on
-    #: one frame (a walk-in frame cost a frontal search plus two profile searches: 20-40 ms)
-    profile_alternate: bool = True
+    #: one frame (a walk-in frame cost a frontal search plus two profile searches: 20-40 ms).
+    #: Off: it changes which detection starts the head, and on stereo `fast` seed 7 the head
+    #: then sat 17 px off for the whole clip (mean head px 5.8 -> 17.3, median 3D 2.3 -> 4.9
+    #: cm, `bench accuracy --kind stereo --scenarios fast`); the face stage's cost is then
+    #: main's (max 120 ms CPU on a walk-in frame of calm against 79 with it)
+    profile_alternate: bool = False
     #: detections in consecutive searches (same place, widths within confirm_size_ratio) that
     #: start the head on the foreground (the tracker's schedule)
     confirm_foreground: int = 1

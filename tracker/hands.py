@@ -114,9 +114,10 @@ class HandFinderOptions:
     #: (docs/tracker.md, Hands, session 5): on stereo, whose foreground holds wall pixels
     #: beside the body, they gain 3.6 points of hand rate on the mean of both seeds (fast seed
     #: 11 left 0 -> 87 %, intruder seed 11); on RGB-D, whose depth cuts the person at the
-    #: colour's edges, they lose 3.0 (sign seed 7 right 87 -> 57 %); with one camera they
+    #: colour's edges, they lose 3.0 (sign seed 7 right 87 -> 57 %). With one camera they
+    #: gain 3.6 points over calm, fast, cross and both seeds (fast seed 7 left 42 -> 70 %) but
     #: moved mono `cross` seed 11's head 3D error from 22 to 108 cm (not diagnosed)
-    sliver_kinds: tuple[str, ...] = ("stereo",)
+    sliver_kinds: tuple[str, ...] = ("stereo", "mono")
     # the reported hand point is the palm's centre (palm_centre) of the skin region under the
     # hand's box grown palm_grow times, from the pixels at least palm_top of the thickest
     palm_point: bool = True

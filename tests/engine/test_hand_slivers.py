@@ -142,8 +142,8 @@ def test_a_tracker_that_stays_away_from_its_hand_point_is_lost(rng):
 
 
 def test_the_sliver_and_tip_reach_rules_apply_to_the_sources_they_were_measured_on():
-    """sliver_kinds: the finder of a source outside it is built without both rules (RGB-D and
-    one camera by default: measured worse there), the others keep them; a bad kind is
+    """sliver_kinds: the finder of a source outside it is built without both rules (RGB-D by
+    default: measured worse there), the others keep them; a bad kind is
     refused."""
     from tracker.calib import Calibration
     from tracker.pipeline import Tracker, TrackerOptions
@@ -153,8 +153,9 @@ def test_the_sliver_and_tip_reach_rules_apply_to_the_sources_they_were_measured_
     d = HandFinderOptions()
     assert d.sliver_px > 1 and d.tip_reach > 0 and "rgbd" not in d.sliver_kinds
     assert rgbd.finder.options.sliver_px == 0 and rgbd.finder.options.tip_reach == 0
-    assert "stereo" in d.sliver_kinds and "mono" not in d.sliver_kinds
-    assert mono.finder.options.sliver_px == 0 and mono.finder.options.tip_reach == 0
+    assert "stereo" in d.sliver_kinds and "mono" in d.sliver_kinds
+    assert mono.finder.options.sliver_px == d.sliver_px
+    assert mono.finder.options.tip_reach == d.tip_reach
     on = Tracker(Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001),
                  TrackerOptions(hand_finder=HandFinderOptions(sliver_kinds=("rgbd",))))
     assert on.finder.options.sliver_px == d.sliver_px and on.finder.options.tip_reach > 0

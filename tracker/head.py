@@ -230,6 +230,27 @@ def depth_support(depth: np.ndarray, centres: np.ndarray, half: np.ndarray, z: f
     return np.where(n > 0, on.sum(axis=1) / np.maximum(n, 1), 1.0)
 
 
+def _part_at(mask: np.ndarray, depth: np.ndarray, z: float, gate_m: float, window,
+             ix: int, iy: int, r: int, y_end: int) -> np.ndarray | None:
+    """The 8-connected part of the silhouette at depth ``z`` (``mask`` within ``gate_m`` of
+    it) in ``window`` = (x0, x1, y0, y1) that holds most of the pixels near the seed (window
+    coordinates ``ix``, ``iy``: columns within ``r``, rows from ``iy - r`` to ``y_end``), as a
+    bool array of the window's shape; None where the window holds no such pixel."""
+    import cv2
+
+    x0, x1, y0, y1 = window
+    with np.errstate(invalid="ignore"):
+        m = mask[y0:y1, x0:x1] & (np.abs(depth[y0:y1, x0:x1] - z) <= gate_m)
+    n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
+    if n < 2:
+        return None
+    near = lab[max(0, iy - r):y_end, max(0, ix - r):ix + r + 1]
+    near = near[near > 0]
+    if near.size == 0:
+        return None
+    return lab == int(np.bincount(near).argmax())
+
+
 def silhouette_head(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w: float,
                     aspect: float, gate_m: float, max_width: float = 1.6,
                     min_width: float = 0.5):
@@ -248,8 +269,6 @@ def silhouette_head(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w:
     seed: a blob of wall at the head's depth), or when those rows are wider than
     ``max_width`` or narrower than ``min_width`` head widths (a wall blob; a hand or an
     arm's edge)."""
-    import cv2
-
     H, W = mask.shape
     sx, sy = float(seed[0]), float(seed[1])
     hh = head_w * aspect
@@ -257,18 +276,11 @@ def silhouette_head(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w:
     y0, y1 = int(max(0, math.floor(sy - 1.5 * hh))), int(min(H, math.ceil(sy + 0.5 * hh) + 1))
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
-    with np.errstate(invalid="ignore"):
-        m = mask[y0:y1, x0:x1] & (np.abs(depth[y0:y1, x0:x1] - z) <= gate_m)
-    n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
-    if n < 2:
-        return None
     r = max(1, int(round(0.25 * head_w)))
     ix, iy = int(round(sx)) - x0, int(round(sy)) - y0
-    near = lab[max(0, iy - r):iy + r + 1, max(0, ix - r):ix + r + 1]
-    near = near[near > 0]
-    if near.size == 0:
+    part = _part_at(mask, depth, z, gate_m, (x0, x1, y0, y1), ix, iy, r, iy + r + 1)
+    if part is None:
         return None
-    part = lab == int(np.bincount(near).argmax())
     c0, c1 = max(0, ix - int(round(0.5 * head_w))), ix + int(round(0.5 * head_w)) + 1
     rows = np.flatnonzero(part[:, c0:c1].any(axis=1))
     top = int(rows[0])
@@ -299,26 +311,17 @@ def outline_centre(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w: 
     pixels): a row where a hand or an arm at the head's depth touches the head is wider, a
     row of a hand alone narrower. The outline is clear when at least ``min_rows`` of those
     rows count; the middle is the median of their midpoints."""
-    import cv2
-
     H, W = mask.shape
     sx, sy = float(seed[0]), float(seed[1])
     x0, x1 = int(max(0, math.floor(sx - 1.2 * head_w))), int(min(W, math.ceil(sx + 1.2 * head_w) + 1))
     y0, y1 = int(max(0, math.floor(sy - 1.2 * head_h))), int(min(H, math.ceil(sy) + 1))
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
-    with np.errstate(invalid="ignore"):
-        m = mask[y0:y1, x0:x1] & (np.abs(depth[y0:y1, x0:x1] - z) <= gate_m)
-    n, lab = cv2.connectedComponents(m.view(np.uint8), connectivity=8)
-    if n < 2:
-        return None
     ix, iy = int(round(sx)) - x0, min(int(round(sy)) - y0, y1 - y0 - 1)
     r = max(1, int(round(0.25 * head_w)))
-    near = lab[max(0, iy - r):iy + 1, max(0, ix - r):ix + r + 1]
-    near = near[near > 0]
-    if near.size == 0:
+    part = _part_at(mask, depth, z, gate_m, (x0, x1, y0, y1), ix, iy, r, iy + 1)
+    if part is None:
         return None
-    part = lab == int(np.bincount(near).argmax())
     c0, c1 = max(0, ix - int(round(0.5 * head_w))), ix + int(round(0.5 * head_w)) + 1
     rows = np.flatnonzero(part[:, c0:c1].any(axis=1))
     if rows.size == 0 or (rows[0] == 0 and y0 > 0):

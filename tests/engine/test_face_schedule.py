@@ -8,7 +8,8 @@ import pytest
 
 from tracker.face import FaceDetector, FaceOptions, Region
 from tracker.pipeline import Tracker, TrackerOptions
-from tracker.synth import SyntheticSource
+
+from ._clips import studio_clip
 
 
 class _Recorder:
@@ -42,13 +43,7 @@ def test_process_regions_searches_the_orientations_asked_for():
 
 @pytest.fixture(scope="module")
 def walk_in():
-    src = SyntheticSource("calm", kind="rgbd", frames=75, seed=0, width=320, height=240)
-    frames = []
-    while (f := src.read()) is not None:
-        frames.append(f)
-    cal = src.calibration
-    src.close()
-    return cal, frames
+    return studio_clip("rgbd", 75, 320, 240, present=False)
 
 
 @pytest.mark.slow

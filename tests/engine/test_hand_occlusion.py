@@ -9,6 +9,7 @@ from tracker.histogram import colour_index
 from tracker.skin import SkinModel
 
 from ._blobs import SHIRT, SKIN, background, draw_blob
+from ._clips import hand_photos_with_faces
 
 FACE = (142.0, 38.0, 36.0, 44.0)  # x, y, w, h (working pixels)
 FAR_HANDS = [(60.0, 200.0), (260.0, 200.0)]  # both hands tracked, far from the face
@@ -193,19 +194,10 @@ def test_palm_centre_lies_deeper_in_real_hands_than_the_centroid(shared_data):
     # wrist pull off the palm)
     import cv2
 
-    casc = cv2.CascadeClassifier(cv2.data.haarcascades + "haarcascade_frontalface_default.xml")
-    paths = sorted((shared_data / "hand_gesture_photos_mediapipe" / "four").glob("*.jpg"))
-    assert len(paths) >= 8
+    n_photos, photos = hand_photos_with_faces(shared_data)
+    assert n_photos >= 8
     deeper = total = 0
-    for p in paths:
-        img = cv2.imread(str(p))
-        s = 320 / img.shape[1]
-        img = cv2.resize(img, (320, int(round(img.shape[0] * s))))
-        faces = casc.detectMultiScale(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), 1.1, 5,
-                                      minSize=(30, 30))
-        if len(faces) == 0:
-            continue
-        x, y, w, h = max(faces, key=lambda f: f[2])
+    for img, (x, y, w, h) in photos:
         m = SkinModel.from_face(img, (x, y, w, h)).mask(img)
         m[max(0, y - h // 2):y + int(1.8 * h), max(0, x - w // 3):x + w + w // 3] = False
         m = cv2.morphologyEx(m.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))

@@ -11,6 +11,7 @@ from tracker.histogram import colour_index
 from tracker.skin import SkinModel
 
 from ._blobs import SHIRT, SKIN, background, draw_blob
+from ._clips import hand_photos_with_faces
 
 FACE = (142.0, 38.0, 36.0, 44.0)  # x, y, w, h (working pixels)
 
@@ -78,19 +79,11 @@ def test_real_hands_keep_their_skin(shared_data):
     # region off the face and neck (the hand) keeps most of its pixels after the rule
     import cv2
 
-    casc = cv2.CascadeClassifier(cv2.data.haarcascades + "haarcascade_frontalface_default.xml")
-    paths = sorted((shared_data / "hand_gesture_photos_mediapipe" / "four").glob("*.jpg"))
-    assert len(paths) >= 8
+    n_photos, photos = hand_photos_with_faces(shared_data)
+    assert n_photos >= 8
     kept = []
-    for p in paths:
-        img = cv2.imread(str(p))
-        s = 320 / img.shape[1]
-        img = cv2.resize(img, (320, int(round(img.shape[0] * s))))
-        faces = casc.detectMultiScale(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), 1.1, 5,
-                                      minSize=(30, 30))
-        if len(faces) == 0:
-            continue
-        x, y, w, h = (float(v) for v in max(faces, key=lambda f: f[2]))
+    for img, box in photos:
+        x, y, w, h = (float(v) for v in box)
         lut = SkinModel.from_face(img, (x, y, w, h)).lut(5)
         index = colour_index(img, 5)
         raw = HandFinder(HandFinderOptions(sliver_px=0)).skin_mask(lut, index, None,

@@ -7,19 +7,13 @@ import pytest
 
 from tracker.pipeline import Tracker, TrackerOptions
 from tracker.pipelined import track_pipelined
-from tracker.synth import SyntheticSource
 from tracker.types import Frame
+
+from ._clips import studio_clip
 
 
 def _clip(kind, n, width, height, present=True):
-    src = SyntheticSource("calm", kind=kind, frames=n, seed=0, present=present, width=width,
-                          height=height)
-    frames = []
-    while (f := src.read()) is not None:
-        frames.append(f)
-    cal = src.calibration
-    src.close()
-    return cal, frames
+    return studio_clip(kind, n, width, height, present)
 
 
 def _same(a, b):

@@ -233,6 +233,9 @@ def _print_summary(summary, kind: str) -> None:
 
 
 # ------------------------------------------------------------------------------ speed
+#: issue #3's speed bars (frames/s at 640x480 on the 2-core machine), by source kind
+SPEED_BARS = {"rgbd": 150, "stereo": 45}
+
 def add_speed(p) -> None:
     p.add_argument("--kind", choices=("rgbd", "stereo", "mono"), default="rgbd")
     p.add_argument("--frames", type=int, default=300)
@@ -380,8 +383,10 @@ def run_speed(args) -> int:
     if runner in ("both", "sequential") and "default" in rows:
         # the rate the bar counts: what the user runs (`bodydesk track` without --pipelined
         # and the GUI worker call Tracker.process frame after frame)
+        bar = SPEED_BARS.get(args.kind)
         print(f"user's runner (bodydesk track, GUI): sequential, {rows['default'][1]:.1f} "
-              f"frames/s, {rows['default'][2]:.2f} ms a frame (bar: 150 frames/s = 6.67 ms)")
+              f"frames/s, {rows['default'][2]:.2f} ms a frame"
+              + (f" (bar: {bar} frames/s = {1e3 / bar:.2f} ms)" if bar else ""))
     print(f"load average at the end: {_load():.2f} (on {os.cpu_count()} cores; above ~1.5 "
           f"the wall times include other jobs)")
     print(f"\nresident memory: {resident_mb():.0f} MB (includes the {len(frames)} decoded "

@@ -38,7 +38,8 @@ from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regio
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
 from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
-                   head_options, pick_recheck, recheck_region, silhouette_head)
+                   head_options, outline_centre, pick_recheck, recheck_region,
+                   silhouette_head)
 from .histogram import HistogramOptions, bin_image, colour_index
 from .identity import assign_tips
 from .skin import SkinModel, SkinOptions
@@ -626,8 +627,6 @@ class Tracker:
                 and depth_w is not None and fg_w is not None
                 and s.depth is not None and not self._head_off and not self.head.lost):
             # the head's centre column: the middle of its silhouette at its depth
-            from .head import outline_centre
-
             b = self.head.box()
             cx = outline_centre(fg_w, depth_w, s.depth, tuple(s.estimate[:2]), b[2], b[3],
                                 hbo.support_gate_m, hbo.outline_widths, hbo.outline_min_rows)

@@ -40,7 +40,7 @@ from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates
 from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
                    head_options, outline_centre, pick_recheck, recheck_region,
                    silhouette_head)
-from .histogram import HistogramOptions, bin_image, colour_index
+from .histogram import HistogramOptions, bin_image
 from .identity import assign_tips
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
@@ -417,7 +417,7 @@ class Tracker:
                 except Exception as exc:
                     fg_error = f"foreground failed: {exc}"
             t0 = time.perf_counter()
-            index = packed_colour_index(small, o.histogram.lut_bits)  # = colour_index
+            index = packed_colour_index(small, o.histogram.lut_bits)  # = histogram.colour_index
             raw_bins = bin_image(small, o.histogram, None, index)  # masked in process()
             tm["index"] = (time.perf_counter() - t0) * 1e3
         else:

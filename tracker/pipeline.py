@@ -296,6 +296,7 @@ class Tracker:
         self.ww = max(1, int(round(self.W * self.scale)))
         self.wh = max(1, int(round(self.H * self.scale)))
         self.depth_stage = make_depth_stage(cal, options.stereo) if cal.kind != "mono" else None
+        self._search_depth: float | None = None  # the person's depth for the stereo search
         self.foreground = Foreground(
             replace(options.foreground, use_depth=options.foreground.use_depth
                     and cal.kind != "mono"), self.W, self.H) if options.use_foreground else None
@@ -367,7 +368,9 @@ class Tracker:
         """The work on ``frame`` that depends on the frame alone, not on the tracker's state:
         depth, the working-size image and its shot-cut thumbnail, the depth at the working
         size, the foreground stage's inputs and the colour index. ``process(frame, prepared)``
-        returns the same result as ``process(frame)``; so this may run in another thread while
+        returns the same result as ``process(frame)`` (stereo: the disparity search follows
+        the person's depth that the previous ``process`` call saw); so this may run in another
+        thread while
         the previous frame is processed (:mod:`tracker.pipelined`), one call at a time (the
         stereo matcher is not thread-safe). ``None`` for a frame without a BGR colour image of
         the calibration's size (``process`` reports it)."""
@@ -383,7 +386,10 @@ class Tracker:
         msg = ""
         if self.depth_stage is not None:
             try:
-                dr = self.depth_stage.process(frame)
+                if self.calibration.kind == "stereo":  # search the person's range only
+                    dr = self.depth_stage.process(frame, person_depth_m=self._search_depth)
+                else:
+                    dr = self.depth_stage.process(frame)
                 depth_m = dr.depth_m
                 msg = getattr(dr, "message", "") or ""
             except Exception as exc:  # a broken frame must not stop the tracker
@@ -445,6 +451,10 @@ class Tracker:
         p = prepared
         if p is None or not p.fits(self, frame):
             p = self.prepare(frame)
+        # the next frame's stereo search range (prepare): the head's depth before this frame's
+        # tracking, set before the worker (tracker.pipelined) may prepare the next frame during
+        # this one, so that sequential and pipelined tracking search alike
+        self._search_depth = self._last_head_depth if self.head.active else None
         pt = p.timings_ms
         tm["depth"] = pt["depth"]
         depth_m, msg, small, depth_w, index = p.depth_m, p.message, p.small, p.depth_w, p.index

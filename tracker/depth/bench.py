@@ -326,6 +326,7 @@ EDGE_VARIANTS: tuple[tuple[str, dict], ...] = (
     ("default (edge check)", {}),
     ("full left-right check, no edge check", {"lr_check": "full", "edge_check": False}),
     ("full left-right check + edge check", {"lr_check": "full"}),
+    ("edge check, 3 passes", {"edge_passes": 3}),
 )
 
 #: the studio's scoring: 3 full-resolution px is 1.2 px at the stage's 0.4 processing scale

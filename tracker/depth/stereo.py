@@ -55,6 +55,11 @@ class StereoOptions:
     num_disparities: int | None = None  # a multiple of 16
     min_depth_m: float = 0.5
     max_depth_m: float = 4.0
+    #: with a tracked person at depth ``z`` (``StereoDepth.process(frame, person_depth_m=z)``)
+    #: only depths from ``max(min_depth_m, z - person_reach_m)`` out are searched: nothing of
+    #: the person is nearer than an arm's length in front of the head, and a narrower search
+    #: is a cheaper match (docs/stereo.md "Speed"); ``None`` always searches the whole range
+    person_reach_m: float | None = 0.9
     scale: float = 0.4  # processing scale relative to the raw image (measured: docs/stereo.md)
     uniqueness_ratio: int = 10
     speckle_window: int = 50  # in processing-scale pixels; 0 disables
@@ -80,6 +85,7 @@ class StereoOptions:
     edge_stats_window: int = 15  # side of the window of the two sides' grey-level statistics
     edge_margin: float = 2.0  # far side's negative log-likelihood (x2) must win by this much
     edge_var_floor: float = 4.0  # grey levels^2 added to both sides' variances
+    edge_passes: int = 1  # peel a spill wider than the reach from the outside in (edge_check)
     alpha: float = 1.0  # stereoRectify free scaling: 1 keeps every raw pixel (measured: the
     #                     border rows and columns, where hands hang, keep their depth)
     num_threads: int | None = None  # cv2.setNumThreads for the stage; None leaves it alone
@@ -105,6 +111,9 @@ class StereoOptions:
             bad(f"min_disparity {self.min_disparity} is implausible")
         if not (0 < self.min_depth_m < self.max_depth_m and math.isfinite(self.max_depth_m)):
             bad(f"need 0 < min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}")
+        if self.person_reach_m is not None and not (self.person_reach_m > 0
+                                                    and math.isfinite(self.person_reach_m)):
+            bad(f"person_reach_m must be None or a positive length, got {self.person_reach_m}")
         if not 0.1 <= self.scale <= 1.0:
             bad(f"scale must be in [0.1, 1], got {self.scale}")
         if not 0 <= self.uniqueness_ratio <= 100:
@@ -129,6 +138,8 @@ class StereoOptions:
                 "refine_max_spread > 0")
         if self.num_threads is not None and self.num_threads < 0:
             bad("num_threads must be >= 0")
+        if self.edge_passes < 1:
+            bad(f"edge_passes must be >= 1, got {self.edge_passes}")
         if (self.edge_jump <= 0 or self.edge_reach < 1 or self.edge_margin < 0
                 or self.edge_var_floor <= 0):
             bad("edge_jump and edge_var_floor must be > 0, edge_reach >= 1, edge_margin >= 0")
@@ -283,20 +294,27 @@ def refine_subpixel(disparity: np.ndarray, left: np.ndarray, right: np.ndarray, 
 
 
 def edge_check(disparity: np.ndarray, guide: np.ndarray, *, jump: float, window: int, reach: int,
-               stats_window: int, margin: float = 0.0, var_floor: float = 4.0) -> np.ndarray:
+               stats_window: int, margin: float = 0.0, var_floor: float = 4.0,
+               passes: int = 1) -> np.ndarray:
     """Invalidate the near side's disparities that look like the far side (foreground fattening).
 
     Matching windows and SGM's smoothness carry a near surface's disparity a few pixels onto the
-    weakly textured surface behind it (in the left view mostly on the near object's left, the
-    side the right camera cannot see). At a depth edge (a disparity step of more than ``jump``
-    within ``window``) the pixels are split into a *far* side and a *near* side; the near
-    pixels within ``reach`` of a far one are the suspects, the near pixels beyond are the near
-    side's *core*. Each suspect is given to whichever side's local grey-level Gaussian (mean
-    and variance over ``stats_window``, the far pixels / the core pixels, variances floored by
-    ``var_floor``) explains its grey level better; when the far side wins by ``margin`` (in
-    negative log-likelihood), its disparity becomes NaN: unknown, not refilled. Where both sides
-    look alike (a hand before a skin-coloured wall, an arm before the body) nothing is dropped.
-    ``guide``: the rectified left image (grey uint8) the disparity belongs to.
+    weakly textured surface behind it (on both sides of the near object: in the left view the
+    occluded band on its left, and on a textureless wall wherever SGM's paths carry it). At a
+    depth edge (a disparity step of more than ``jump`` within ``window``) the pixels are split
+    into a *far* side and a *near* side; the near pixels within ``reach`` of a far one are the
+    suspects, the near pixels beyond are the near side's *core*. Each suspect is given to
+    whichever side's local grey-level Gaussian (mean and variance over ``stats_window``, the far
+    pixels / the core pixels, variances floored by ``var_floor``) explains its grey level
+    better; when the far side wins by ``margin`` (in negative log-likelihood), its disparity
+    becomes NaN: unknown, not refilled. Where both sides look alike (a hand before a
+    skin-coloured wall, an arm before the body) nothing is dropped.
+
+    ``passes`` > 1 peels a spill wider than ``reach`` from the outside in: the pixels dropped in
+    one pass count as far side in the next (their grey levels join the far side's statistics),
+    and the near pixels within ``reach`` of them are the next pass's suspects; it stops early
+    when a pass drops nothing. ``guide``: the rectified left image (grey uint8) the disparity
+    belongs to.
     """
     d = np.asarray(disparity, np.float32)
     valid = np.isfinite(d)
@@ -304,41 +322,53 @@ def edge_check(disparity: np.ndarray, guide: np.ndarray, *, jump: float, window:
     with np.errstate(invalid="ignore"):
         hi = cv2.dilate(np.where(valid, d, np.float32(-1e6)), kw)
         lo = cv2.erode(np.where(valid, d, np.float32(1e6)), kw)
-        near = d > lo + np.float32(jump)
-        far = d < hi - np.float32(jump)
+        near0 = d > lo + np.float32(jump)
+        far0 = d < hi - np.float32(jump)
     kr = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
-    far_near = cv2.dilate(far.view(np.uint8), kr).view(bool)
-    suspect = near & far_near
     out = d.copy()
-    if not suspect.any():
-        return out
-    # only the suspects' bounding box (plus the statistics' reach) needs the statistics
-    rows = np.flatnonzero(suspect.any(axis=1))
-    cols = np.flatnonzero(suspect.any(axis=0))
-    r = stats_window // 2
+    dropped = np.zeros(d.shape, bool)
+    new = None
+    grey = _to_grey(guide)
     h, w = d.shape
-    y0, y1 = max(0, rows[0] - r), min(h, rows[-1] + r + 1)
-    x0, x1 = max(0, cols[0] - r), min(w, cols[-1] + r + 1)
-    g = _to_grey(guide)[y0:y1, x0:x1]
-    sus = suspect[y0:y1, x0:x1]
+    r = stats_window // 2
     ks = (stats_window, stats_window)
-    flat = np.flatnonzero(sus)
-    v = g.reshape(-1)[flat].astype(np.float64)
-    nll = []
-    for m in (far[y0:y1, x0:x1], (near & ~far_near)[y0:y1, x0:x1]):
-        m8 = np.ascontiguousarray(m).view(np.uint8)
-        gm = cv2.copyTo(g, m8)
-        box = dict(normalize=False, borderType=cv2.BORDER_CONSTANT)
-        n = cv2.boxFilter(m8, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
-        s1 = cv2.boxFilter(gm, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
-        s2 = cv2.sqrBoxFilter(gm, cv2.CV_64F, ks, **box).reshape(-1)[flat]
-        k = np.maximum(n, 1.0)
-        mu = s1 / k
-        var = np.maximum(s2 / k - mu * mu, 0.0) + var_floor
-        nll.append(np.where(n > 0, (v - mu) ** 2 / var + np.log(var), np.inf))
-    drop = (nll[0] + margin < nll[1]) & np.isfinite(nll[1])
-    ys, xs = np.divmod(flat[drop], x1 - x0)
-    out[ys + y0, xs + x0] = np.nan
+    box = dict(normalize=False, borderType=cv2.BORDER_CONSTANT)
+    for _ in range(passes):
+        far = far0 | dropped if new is not None else far0
+        near = near0 & ~dropped if new is not None else near0
+        far_near = cv2.dilate(far.view(np.uint8), kr).view(bool)
+        suspect = near & far_near
+        if new is not None:  # a later pass: only the near pixels next to the last drops
+            suspect &= cv2.dilate(new.view(np.uint8), kr).view(bool)
+        if not suspect.any():
+            break
+        # only the suspects' bounding box (plus the statistics' reach) needs the statistics
+        rows = np.flatnonzero(suspect.any(axis=1))
+        cols = np.flatnonzero(suspect.any(axis=0))
+        y0, y1 = max(0, rows[0] - r), min(h, rows[-1] + r + 1)
+        x0, x1 = max(0, cols[0] - r), min(w, cols[-1] + r + 1)
+        g = grey[y0:y1, x0:x1]
+        flat = np.flatnonzero(suspect[y0:y1, x0:x1])
+        v = g.reshape(-1)[flat].astype(np.float64)
+        nll = []
+        for m in (far[y0:y1, x0:x1], (near & ~far_near)[y0:y1, x0:x1]):
+            m8 = np.ascontiguousarray(m).view(np.uint8)
+            gm = cv2.copyTo(g, m8)
+            n = cv2.boxFilter(m8, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
+            s1 = cv2.boxFilter(gm, cv2.CV_32F, ks, **box).reshape(-1)[flat].astype(np.float64)
+            s2 = cv2.sqrBoxFilter(gm, cv2.CV_64F, ks, **box).reshape(-1)[flat]
+            k = np.maximum(n, 1.0)
+            mu = s1 / k
+            var = np.maximum(s2 / k - mu * mu, 0.0) + var_floor
+            nll.append(np.where(n > 0, (v - mu) ** 2 / var + np.log(var), np.inf))
+        drop = (nll[0] + margin < nll[1]) & np.isfinite(nll[1])
+        if not drop.any():
+            break
+        ys, xs = np.divmod(flat[drop], x1 - x0)
+        new = np.zeros(d.shape, bool)
+        new[ys + y0, xs + x0] = True
+        dropped |= new
+    out[dropped] = np.nan
     return out
 
 
@@ -376,7 +406,8 @@ def compute_disparity(left_rect: np.ndarray, right_rect: np.ndarray,
     if options.edge_check:
         d = edge_check(d, lg, jump=options.edge_jump, window=options.edge_window,
                        reach=options.edge_reach, stats_window=options.edge_stats_window,
-                       margin=options.edge_margin, var_floor=options.edge_var_floor)
+                       margin=options.edge_margin, var_floor=options.edge_var_floor,
+                       passes=options.edge_passes)
     return d
 
 
@@ -492,6 +523,9 @@ class StereoDepth:
         self._opts = self.options.with_range(self.rect.min_disparity, self.rect.num_disparities)
         self._matcher = make_matcher(self._opts, self.rect.min_disparity,
                                      self.rect.num_disparities)
+        # narrower searches (person_depth_m): options and matcher per number of disparities
+        self._narrow: dict[int, tuple[StereoOptions, object]] = {
+            self.rect.num_disparities: (self._opts, self._matcher)}
         self._qs: np.ndarray | None = None  # register(): made on first use
         self._nn_maps: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -499,6 +533,21 @@ class StereoDepth:
     def disparity_range(self) -> tuple[int, int]:
         """(min_disparity, num_disparities) searched, in processing-scale pixels."""
         return self.rect.min_disparity, self.rect.num_disparities
+
+    def search_for(self, person_depth_m: float | None) -> tuple[int, int]:
+        """(min_disparity, num_disparities) searched with a person tracked at
+        ``person_depth_m``: the far end stays, the near end is ``person_reach_m`` in front of
+        the person (never nearer than ``min_depth_m``, never wider than the whole range). The
+        whole range when no person is given, the option is off or the range was fixed."""
+        o, r = self.options, self.rect
+        full = (r.min_disparity, r.num_disparities)
+        if (person_depth_m is None or o.person_reach_m is None or o.num_disparities is not None
+                or not math.isfinite(person_depth_m) or person_depth_m <= 0):
+            return full
+        near = max(o.min_depth_m, float(person_depth_m) - o.person_reach_m)
+        d_near = float(depth_to_disparity(near, r.Q)) * r.scale
+        num = 16 * max(1, math.ceil((d_near + 1 - r.min_disparity) / 16))
+        return r.min_disparity, min(num, r.num_disparities)
 
     def _empty(self, frame: Frame, message: str) -> DepthResult:
         h, w = frame.color.shape[:2] if frame.color is not None and frame.color.ndim >= 2 \
@@ -517,7 +566,9 @@ class StereoDepth:
         rr = cv2.remap(rg, r.maps_right[0], r.maps_right[1], cv2.INTER_LINEAR)
         return lr, rr
 
-    def process(self, frame: Frame) -> DepthResult:
+    def process(self, frame: Frame, person_depth_m: float | None = None) -> DepthResult:
+        """Depth of one raw stereo frame; ``person_depth_m`` (the tracked person's depth, m)
+        narrows the disparity search to the person's range (:meth:`search_for`)."""
         cal = self.calibration
         if frame.right is None:
             return self._empty(frame, "stereo frame without a right image")
@@ -534,7 +585,12 @@ class StereoDepth:
             t0 = time.perf_counter()
             lr, rr = self.rectify_pair(frame.color, frame.right)
             t1 = time.perf_counter()
-            disp = compute_disparity(lr, rr, self._opts, matcher=self._matcher)
+            _, num = self.search_for(person_depth_m)
+            if num not in self._narrow:
+                opts = self._opts.with_range(self.rect.min_disparity, num)
+                self._narrow[num] = (opts, make_matcher(opts, self.rect.min_disparity, num))
+            opts, matcher = self._narrow[num]
+            disp = compute_disparity(lr, rr, opts, matcher=matcher)
             t2 = time.perf_counter()
             depth = self.register(disp)
             t3 = time.perf_counter()

@@ -33,31 +33,35 @@ def planes_scene():
     return _planes_scene()
 
 
+ARM = StereoOptions(person_reach_m=0.9)  # the measured setting (off by default)
+
+
 def test_search_follows_the_person_and_never_widens():
     cal = synthetic_rig(640, 480, baseline_m=0.09)
-    st = StereoDepth(cal)
+    st = StereoDepth(cal, ARM)
     full = st.disparity_range
     assert st.search_for(None) == full
     assert st.search_for(float("nan")) == full
     lo, num = st.search_for(2.0)
     assert lo == full[0] and num % 16 == 0 and num < full[1]
     # the narrow search still reaches person_reach_m in front of the person...
-    reach = StereoOptions().person_reach_m
+    reach = ARM.person_reach_m
     s, Q = st.rect.scale, st.rect.Q
     assert lo + num >= s * depth_to_disparity(2.0 - reach, Q)
     # ...and the far end of the working range
     assert lo <= s * depth_to_disparity(StereoOptions().max_depth_m, Q)
     # a person so near that the reach passes min_depth_m: the whole range, no wider
     assert st.search_for(0.6) == full
-    # switched off, or a range fixed by the user: always the whole range
-    assert StereoDepth(cal, StereoOptions(person_reach_m=None)).search_for(2.0) == full
-    fixed = StereoDepth(cal, StereoOptions(min_disparity=0, num_disparities=64))
+    # off (the default), or a range fixed by the user: always the whole range
+    assert StereoDepth(cal).search_for(2.0) == full
+    fixed = StereoDepth(cal, StereoOptions(person_reach_m=0.9, min_disparity=0,
+                                           num_disparities=64))
     assert fixed.search_for(2.0) == (0, 64)
 
 
 def test_narrow_search_gives_the_same_depth_of_the_person_and_the_wall(planes_scene):
     cal, left, right, z = planes_scene
-    st = StereoDepth(cal)
+    st = StereoDepth(cal, ARM)
     frame = Frame(0, 0.0, left, right=right)
     wide = st.process(frame).depth_m
     narrow = st.process(frame, person_depth_m=1.5).depth_m

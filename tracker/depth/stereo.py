@@ -58,8 +58,8 @@ class StereoOptions:
     #: with a tracked person at depth ``z`` (``StereoDepth.process(frame, person_depth_m=z)``)
     #: only depths from ``max(min_depth_m, z - person_reach_m)`` out are searched: nothing of
     #: the person is nearer than an arm's length in front of the head, and a narrower search
-    #: is a cheaper match (docs/stereo.md "Speed"); ``None`` always searches the whole range
-    person_reach_m: float | None = 0.9
+    #: is a cheaper match; ``None`` (default) always searches the whole range
+    person_reach_m: float | None = None  # 0.9 m measured, off: docs/stereo.md "The person's range"
     scale: float = 0.4  # processing scale relative to the raw image (measured: docs/stereo.md)
     uniqueness_ratio: int = 10
     speckle_window: int = 50  # in processing-scale pixels; 0 disables

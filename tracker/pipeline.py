@@ -41,7 +41,7 @@ from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_fac
                    head_options, outline_centre, pick_recheck, recheck_region,
                    silhouette_head)
 from .histogram import HistogramOptions, bin_image
-from .identity import assign_tips
+from .identity import assign_tips, sides_can_matter
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
 from .types import JOINTS, Frame, JointEstimate, Status, TargetView, TrackResult
@@ -340,6 +340,8 @@ class Tracker:
         self._pair_seen = False  # both hands seen uncrossed since the last naming by position
         self._frames = 0
         self._clusters: list[tuple[float, float]] = []
+        self._mirror_next = False  # the next profile search mirrored (_look_for_face)
+        self._arm_inputs: tuple = (None, None)  # this frame's (depth_w, fg_w) for arm_mask
 
     def reset(self) -> None:
         """Forget the person (the background model is kept)."""
@@ -711,7 +713,7 @@ class Tracker:
         else:
             regions = [Region(0, 0, self.W, self.H)]
         profile = o.use_profile and (recovering or fg_ready)
-        mirror_next = getattr(self, "_mirror_next", False)
+        mirror_next = self._mirror_next
         self._mirror_next = False
         if fo.profile_alternate and mirror_next:
             flips = (True,)  # the mirrored half of the last search's profile cascade
@@ -1161,10 +1163,12 @@ class Tracker:
             near = [i for i, t in enumerate(tips) if any(math.dist(t, p) < gate for p in preds)]
             apart = fo.tip_side_apart * half
             if len(near) >= 2 and all(math.dist(tips[i], tips[j]) >= apart
-                                      for i in near for j in near if i < j):
-                # two hand points within reach of the trackers, apart (hands crossing):
-                # each point's forearm names its arm (HandFinder.arm_side: +1 the person's left)
-                arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
+                                      for i in near for j in near if i < j) \
+                    and sides_can_matter(preds, tips, gate, near, fo.tip_side_cost * 2 * half):
+                # two hand points within reach of the trackers, apart (hands crossing), where
+                # some pattern of arm evidence would change the distances' answer: each
+                # point's forearm names its arm (HandFinder.arm_side: +1 the person's left)
+                arms = self.finder.arm_mask(*self._arm_inputs, hb)
                 side = np.zeros(len(tips))
                 for i in near:
                     side[i] = self.finder.arm_side(tuple(tips[i]), half, hb[0] + hb[2] / 2, arms)
@@ -1237,7 +1241,7 @@ class Tracker:
         if hb is None:
             return 0
         half, mid = self._hand_half(), hb[0] + hb[2] / 2
-        arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
+        arms = self.finder.arm_mask(*self._arm_inputs, hb)
         score = 0
         for t in trackers:
             if t.active:

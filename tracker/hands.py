@@ -687,11 +687,14 @@ class HandFinder:
                        self.options.tip_elongation, shoulders, self.options.geodesic_tip)
 
 
-def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
+def geodesic_from(points: np.ndarray, root: int,
+                  limit: float = math.inf) -> np.ndarray | None:
     """Path length (8-connected steps) inside the pixel set ``points`` ((M, 2) integer x, y)
     from ``points[root]`` to every point; ``None`` when the set is not connected (a
     subsampled cluster). Grown by repeated dilations of a small crop with a 5x5 disc (2 px a
-    step: half the iterations of 3x3 steps; a hand's cap is ~20 px long)."""
+    step: half the iterations of 3x3 steps; a hand's cap is ~20 px long). With a finite
+    ``limit`` the growth stops there: points farther than ``limit`` are NaN and ``None`` is
+    never returned (for callers that look no farther, on a connected set)."""
     import cv2
 
     p = points.astype(np.intp)
@@ -708,6 +711,8 @@ def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
     dist[front > 0] = 0
     while True:
         step += 1
+        if 2 * step > limit:
+            break
         grown = cv2.dilate(reached, k) & region
         new = grown & (1 - reached)
         if not new.any():
@@ -715,7 +720,7 @@ def geodesic_from(points: np.ndarray, root: int) -> np.ndarray | None:
         dist[new > 0] = 2 * step
         reached = grown
     d = dist[p[:, 1] - y0 + 1, p[:, 0] - x0 + 1]
-    if (d < 0).mean() > 0.1:
+    if limit == math.inf and (d < 0).mean() > 0.1:
         return None
     return np.where(d < 0, np.nan, d.astype(np.float64))
 
@@ -997,7 +1002,8 @@ def arm_side(mask: np.ndarray, point: tuple[float, float], length: float, midlin
     sel = lab[ys, xs] == lab[ys[k], xs[k]]
     pts = np.stack([xs[sel] + x0, ys[sel] + y0], axis=1)
     root = int(np.argmin(np.hypot(pts[:, 0] - point[0], pts[:, 1] - point[1])))
-    g = geodesic_from(pts, root)
+    # (one 8-connected piece: every point is reached; none farther than 2 lengths is used)
+    g = geodesic_from(pts, root, limit=2 * length)
     if g is None:
         return 0
     with np.errstate(invalid="ignore"):

@@ -1212,7 +1212,7 @@ class Tracker:
         # checks in a row: named the wrong way round
         if not crossed and fo.arm_check_every > 0 and self._frames % fo.arm_check_every == 0:
             self._arm_wrong = (getattr(self, "_arm_wrong", 0) + 1
-                               if self._arms_agree(lh, rh) <= -2 else 0)
+                               if self._arms_agree(lh, rh, floor=-2) <= -2 else 0)
         elif crossed:
             self._arm_wrong = 0
         wrong = (getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
@@ -1234,16 +1234,21 @@ class Tracker:
                            "right_hand": self._notip["left_hand"]}
             self._crossed = 0
 
-    def _arms_agree(self, *trackers) -> int:
+    def _arms_agree(self, *trackers, floor: int | None = None) -> int:
         """How many more of the given hand trackers' bare forearms lead to their own side's
-        elbow than to the other's (HandFinder.arm_side; 0 without forearms to see)."""
+        elbow than to the other's (HandFinder.arm_side; 0 without forearms to see). With
+        ``floor``, only whether the score is at most ``floor`` is wanted: once the trackers left
+        cannot bring it down to ``floor`` (each counts -1 at most) the score so far, above it,
+        is returned without looking at their forearms."""
         hb = self._face_box()
         if hb is None:
             return 0
         half, mid = self._hand_half(), hb[0] + hb[2] / 2
         arms = self.finder.arm_mask(*self._arm_inputs, hb)
         score = 0
-        for t in trackers:
+        for k, t in enumerate(trackers):
+            if floor is not None and score - (len(trackers) - k) > floor:
+                return score
             if t.active:
                 side = self.finder.arm_side(tuple(t.state.estimate[:2]), half, mid, arms)
                 score += side if t.side == "left" else -side

@@ -83,14 +83,18 @@ def predict(particles: np.ndarray, model: MotionModel, rng: np.random.Generator)
     """Propagate particles one frame with the constant-velocity model (returns a new array)."""
     p = particles.copy()
     n = p.shape[0]
+    # the frame's seven noise draws in one call: the same numbers in the same order as seven
+    # rng.normal(0, sigma, n) calls (each is sigma times the generator's next standard
+    # normals), without six calls' overhead
+    z = rng.standard_normal((7, n))
     scale = np.sqrt(p[:, SX] * p[:, SY])
-    p[:, VX] = model.damping * p[:, VX] + rng.normal(0.0, model.vel_noise, n) * scale
-    p[:, VY] = model.damping * p[:, VY] + rng.normal(0.0, model.vel_noise, n) * scale
-    p[:, CX] += p[:, VX] + rng.normal(0.0, model.pos_noise, n) * scale
-    p[:, CY] += p[:, VY] + rng.normal(0.0, model.pos_noise, n) * scale
-    ds = rng.normal(0.0, model.scale_noise, n)
-    p[:, SX] *= np.exp(ds + rng.normal(0.0, model.scale_noise * 0.5, n))
-    p[:, SY] *= np.exp(ds + rng.normal(0.0, model.scale_noise * 0.5, n))
+    p[:, VX] = model.damping * p[:, VX] + z[0] * model.vel_noise * scale
+    p[:, VY] = model.damping * p[:, VY] + z[1] * model.vel_noise * scale
+    p[:, CX] += p[:, VX] + z[2] * model.pos_noise * scale
+    p[:, CY] += p[:, VY] + z[3] * model.pos_noise * scale
+    ds = z[4] * model.scale_noise
+    p[:, SX] *= np.exp(ds + z[5] * (model.scale_noise * 0.5))
+    p[:, SY] *= np.exp(ds + z[6] * (model.scale_noise * 0.5))
     sc = p[:, SX:SY + 1]  # (np.clip's own overhead is most of its cost at this size)
     np.minimum(np.maximum(sc, model.min_scale, out=sc), model.max_scale, out=sc)
     return p

@@ -41,7 +41,7 @@ from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_fac
                    head_options, outline_centre, pick_recheck, recheck_region,
                    silhouette_head)
 from .histogram import HistogramOptions, bin_image
-from .identity import assign_tips
+from .identity import assign_tips, sides_can_matter
 from .skin import SkinModel, SkinOptions
 from .target import TargetOptions
 from .types import JOINTS, Frame, JointEstimate, Status, TargetView, TrackResult
@@ -341,6 +341,8 @@ class Tracker:
         self._pair_seen = False  # both hands seen uncrossed since the last naming by position
         self._frames = 0
         self._clusters: list[tuple[float, float]] = []
+        self._mirror_next = False  # the next profile search mirrored (_look_for_face)
+        self._arm_inputs: tuple = (None, None)  # this frame's (depth_w, fg_w) for arm_mask
 
     def reset(self) -> None:
         """Forget the person (the background model is kept)."""
@@ -721,7 +723,7 @@ class Tracker:
         else:
             regions = [Region(0, 0, self.W, self.H)]
         profile = o.use_profile and (recovering or fg_ready)
-        mirror_next = getattr(self, "_mirror_next", False)
+        mirror_next = self._mirror_next
         self._mirror_next = False
         if fo.profile_alternate and mirror_next:
             flips = (True,)  # the mirrored half of the last search's profile cascade
@@ -1171,10 +1173,12 @@ class Tracker:
             near = [i for i, t in enumerate(tips) if any(math.dist(t, p) < gate for p in preds)]
             apart = fo.tip_side_apart * half
             if len(near) >= 2 and all(math.dist(tips[i], tips[j]) >= apart
-                                      for i in near for j in near if i < j):
-                # two hand points within reach of the trackers, apart (hands crossing):
-                # each point's forearm names its arm (HandFinder.arm_side: +1 the person's left)
-                arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
+                                      for i in near for j in near if i < j) \
+                    and sides_can_matter(preds, tips, gate, near, fo.tip_side_cost * 2 * half):
+                # two hand points within reach of the trackers, apart (hands crossing), where
+                # some pattern of arm evidence would change the distances' answer: each
+                # point's forearm names its arm (HandFinder.arm_side: +1 the person's left)
+                arms = self.finder.arm_mask(*self._arm_inputs, hb)
                 side = np.zeros(len(tips))
                 for i in near:
                     side[i] = self.finder.arm_side(tuple(tips[i]), half, hb[0] + hb[2] / 2, arms)
@@ -1218,7 +1222,7 @@ class Tracker:
         # checks in a row: named the wrong way round
         if not crossed and fo.arm_check_every > 0 and self._frames % fo.arm_check_every == 0:
             self._arm_wrong = (getattr(self, "_arm_wrong", 0) + 1
-                               if self._arms_agree(lh, rh) <= -2 else 0)
+                               if self._arms_agree(lh, rh, floor=-2) <= -2 else 0)
         elif crossed:
             self._arm_wrong = 0
         wrong = (getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
@@ -1240,16 +1244,21 @@ class Tracker:
                            "right_hand": self._notip["left_hand"]}
             self._crossed = 0
 
-    def _arms_agree(self, *trackers) -> int:
+    def _arms_agree(self, *trackers, floor: int | None = None) -> int:
         """How many more of the given hand trackers' bare forearms lead to their own side's
-        elbow than to the other's (HandFinder.arm_side; 0 without forearms to see)."""
+        elbow than to the other's (HandFinder.arm_side; 0 without forearms to see). With
+        ``floor``, only whether the score is at most ``floor`` is wanted: once the trackers left
+        cannot bring it down to ``floor`` (each counts -1 at most) the score so far, above it,
+        is returned without looking at their forearms."""
         hb = self._face_box()
         if hb is None:
             return 0
         half, mid = self._hand_half(), hb[0] + hb[2] / 2
-        arms = self.finder.arm_mask(*getattr(self, "_arm_inputs", (None, None)), hb)
+        arms = self.finder.arm_mask(*self._arm_inputs, hb)
         score = 0
-        for t in trackers:
+        for k, t in enumerate(trackers):
+            if floor is not None and score - (len(trackers) - k) > floor:
+                return score
             if t.active:
                 side = self.finder.arm_side(tuple(t.state.estimate[:2]), half, mid, arms)
                 score += side if t.side == "left" else -side

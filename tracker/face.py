@@ -222,7 +222,8 @@ class FaceDetector:
                         use_profile: bool = False,
                         scale_factor: float | None = None,
                         parts: bool = False,
-                        profile_flips: tuple[bool, ...] = (False, True)) -> list[FaceDetection]:
+                        profile_flips: tuple[bool, ...] = (False, True),
+                        use_frontal: bool = True) -> list[FaceDetection]:
         """Faces in each region with a width in the region's plausible range (narrowed to the
         options' ``min_face_frac``/``max_face_frac`` of the image width), largest first, with
         overlapping detections merged. ``foreground``: a bool mask of any resolution (it is
@@ -230,7 +231,8 @@ class FaceDetector:
         ``scale_factor``: the pyramid's step for this search (default the options').
         ``parts``: down to ``min_part_frac`` of the image width (face parts) instead of
         ``min_face_frac``. ``profile_flips``: the profile cascade's orientations tried (False:
-        as is, True: mirrored; it is one-sided)."""
+        as is, True: mirrored; it is one-sided). ``use_frontal`` False: the profile cascade
+        alone (the tracker's second search when every frontal detection failed its checks)."""
         import cv2
 
         o = self.options
@@ -268,10 +270,11 @@ class FaceDetector:
             if mn > min(grey.shape):
                 continue
             here: list[tuple[np.ndarray, bool]] = []
-            r = self._frontal.detectMultiScale(grey, scaleFactor=sf,
-                                               minNeighbors=o.min_neighbors,
-                                               minSize=(mn, mn), maxSize=(mx, mx))
-            here += [(np.asarray(b, float), False) for b in (r if len(r) else [])]
+            if use_frontal:
+                r = self._frontal.detectMultiScale(grey, scaleFactor=sf,
+                                                   minNeighbors=o.min_neighbors,
+                                                   minSize=(mn, mn), maxSize=(mx, mx))
+                here += [(np.asarray(b, float), False) for b in (r if len(r) else [])]
             if not here and use_profile and self._profile is not None:
                 for flip in profile_flips:
                     g = grey[:, ::-1].copy() if flip else grey

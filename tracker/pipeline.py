@@ -148,6 +148,18 @@ class TrackerOptions:
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
     name: str = "default"
+    #: a search whose frontal detections all failed the checks (contrast, depth, on top of
+    #: the person) tries the profile cascade where the frontal one had fired (Haar tries it
+    #: only where the frontal cascade found nothing): the studio's three-quarter walk-in
+    #: behind a yellow sweater's chest detection (calm seed 11)
+    profile_after_rejected: bool = True
+    #: a skin cluster becomes a hand only where the colour differs from the learned
+    #: background on at least this share of its box's skin pixels (0: off)
+    hand_min_changed: float = 0.3
+    #: a free skin cluster within this many hand half-sides of the tracked hand's arm (the
+    #: segment from its shoulder to it) is that arm's elbow or forearm: it does not make the
+    #: missing hand by swapping names (0: off)
+    own_arm_width: float = 1.5
 
     def __post_init__(self) -> None:
         if self.work_width < 64:
@@ -181,7 +193,7 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
-            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0,
+            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0),
             body=BodyOptions.paper(), name="paper")
 
@@ -464,6 +476,7 @@ class Tracker:
         fg_full = fg_w = bins = None
         fg_ready = False
         ahead_ms = p.fg_input.ms if p.fg_input is not None else 0.0
+        self._color_vote = None
         if self.foreground is not None:
             hint = self._person_hint()
             if p.fg_error:
@@ -477,6 +490,7 @@ class Tracker:
                     else:
                         dec = self.foreground.decide(p.fg_input, hint)
                     fg_full, fg_ready = dec.mask, bool(dec.ready)
+                    self._color_vote = dec.color_vote  # (_find_hands: the colour changed)
                     if p.learn_later is not None:
                         p.learn_later(dec, hint)  # learned in the worker, before the next frame
                     else:
@@ -725,20 +739,33 @@ class Tracker:
         # leaves the mirrored profile search to the next one (the same work as both on one
         # frame, but no frame pays for both)
         self._mirror_next = profile and flips == (False,) and not dets
-        if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
-            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
-        if depth_w is not None:
-            # a human face's physical size; and while no background is known (the whole frame
-            # is searched) a real head stands out in depth from what is beside it
-            dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
-                                                        part=parts)]
         self._fg_components = None
-        if parts:  # a face part counts only inside a head the silhouette holds round it
-            dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
-                    if d is not None]
-        if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
-            # part's head is, by silhouette_head's own test at the head's depth)
-            dets = [d for d in dets if d.head is not None or self._on_top(d, fg_w, depth_w)]
+
+        def vet(dets):
+            if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
+                dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
+            if depth_w is not None:
+                # a human face's physical size; and while no background is known (the whole
+                # frame is searched) a real head stands out in depth from what is beside it
+                dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
+                                                            part=parts)]
+            if parts:  # a face part counts only inside a head the silhouette holds round it
+                dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
+                        if d is not None]
+            if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
+                # part's head is, by silhouette_head's own test at the head's depth)
+                dets = [d for d in dets
+                        if d.head is not None or self._on_top(d, fg_w, depth_w)]
+            return dets
+
+        frontal = [d for d in dets if not d.profile]
+        dets = vet(dets)
+        if not dets and frontal and profile and o.profile_after_rejected:
+            # the frontal cascade fired only on things that are no face (a patterned
+            # sweater's chest): the profile cascade, skipped where it fired, is tried now
+            dets = vet(self.face.process_regions(col, regions, fg_full if fg_ready else None,
+                                                 use_profile=True, parts=parts,
+                                                 profile_flips=flips, use_frontal=False))
         if not dets:
             self._pending = []
             self._idle_thumb = thumb
@@ -1256,6 +1283,8 @@ class Tracker:
         hcx = hb[0] + hb[2] / 2
         cands = self.finder.process(skin, half, self._shoulders(), self.rng)
         self._clusters = [c.cluster.centre for c in cands]
+        if self.options.hand_min_changed > 0:
+            cands = [c for c in cands if self._colour_changed(c.centre, half, skin)]
         if not cands:
             return
         taken = [tuple(self.hands[h].state.estimate[:2]) for h in HANDS if self.hands[h].active]
@@ -1270,11 +1299,14 @@ class Tracker:
             # not when the tracked hand's forearm leads to its own side's elbow)
             have = HANDS[1 - HANDS.index(missing[0])]
             tx = self.hands[have].state.estimate[0]
+            own = self._shoulders()["left" if have == "left_hand" else "right"]
             for j, c in enumerate(cands):
                 far = all(math.hypot(c.centre[0] - t[0], c.centre[1] - t[1]) >= 2.0 * half
                           for t in taken)
                 if far and abs(c.centre[0] - tx) > half and \
-                        (c.centre[0] > tx) == (missing[0] == "right_hand"):
+                        (c.centre[0] > tx) == (missing[0] == "right_hand") and \
+                        not self._on_own_arm(c.centre, own,
+                                             tuple(self.hands[have].state.estimate[:2]), half):
                     # the candidate is where the tracked hand should be: swap, then take it
                     self.hands[missing[0]].state = self.hands[have].state
                     self.hands[have].state = None
@@ -1295,6 +1327,38 @@ class Tracker:
             self._merge[name] = 0
             self._held[name] = 0
             self._palm[name] = None
+
+    def _on_own_arm(self, point, shoulder, hand, half: float) -> bool:
+        """True when ``point`` lies on the tracked ``hand``'s own arm: within
+        ``own_arm_width`` hand half-sides of the segment from its ``shoulder`` to it (its
+        elbow or bare forearm, which is no other hand whatever side of it it is on)."""
+        k = self.options.own_arm_width
+        if k <= 0:
+            return False
+        p, a, b = (np.asarray(v, float) for v in (point, shoulder, hand))
+        ab = b - a
+        t = float(np.clip(np.dot(p - a, ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0))
+        return float(np.hypot(*(p - (a + t * ab)))) <= k * half
+
+    def _colour_changed(self, centre, half: float, skin: np.ndarray) -> bool:
+        """False when the skin in the hand box round ``centre`` (working pixels) is the
+        learned background's colour on less than ``hand_min_changed`` of its pixels: a skin-
+        coloured picture that the mask holds through depth alone (stereo's smeared depth
+        beside the head), not a hand that came in front of the background. True without a
+        colour model (its vote abstains where nothing was learned)."""
+        vote = getattr(self, "_color_vote", None)
+        if vote is None:
+            return True
+        H, W = skin.shape
+        x0, x1 = int(max(0, centre[0] - half)), int(min(W, centre[0] + half + 1))
+        y0, y1 = int(max(0, centre[1] - half)), int(min(H, centre[1] + half + 1))
+        ys, xs = np.nonzero(skin[y0:y1, x0:x1])
+        if xs.size == 0:
+            return True
+        vh, vw = vote.shape
+        vy = np.minimum(((ys + y0 + 0.5) * vh / H).astype(np.intp), vh - 1)
+        vx = np.minimum(((xs + x0 + 0.5) * vw / W).astype(np.intp), vw - 1)
+        return float(vote[vy, vx].mean()) >= self.options.hand_min_changed
 
     def _update_status(self) -> None:
         if self.head.active:

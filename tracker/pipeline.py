@@ -154,7 +154,8 @@ class TrackerOptions:
     #: behind a yellow sweater's chest detection (calm seed 11)
     profile_after_rejected: bool = True
     #: a skin cluster becomes a hand only where the colour differs from the learned
-    #: background on at least this share of its box's skin pixels (0: off)
+    #: background on at least this share (most) of its box's skin pixels (0: off). Measured
+    #: (stereo leave seed 7): hands 0.89-1.0, the picture beside the head 0.12-0.37
     hand_min_changed: float = 0.3
     #: a free skin cluster within this many hand half-sides of the tracked hand's arm (the
     #: segment from its shoulder to it) is that arm's elbow or forearm: it does not make the
@@ -760,7 +761,8 @@ class Tracker:
 
         frontal = [d for d in dets if not d.profile]
         dets = vet(dets)
-        if not dets and frontal and profile and o.profile_after_rejected:
+        if (not dets and frontal and profile and o.profile_after_rejected
+                and not (fo.profile_alternate and mirror_next)):
             # the frontal cascade fired only on things that are no face (a patterned
             # sweater's chest): the profile cascade, skipped where it fired, is tried now
             dets = vet(self.face.process_regions(col, regions, fg_full if fg_ready else None,

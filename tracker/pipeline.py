@@ -161,6 +161,9 @@ class TrackerOptions:
     #: segment from its shoulder to it) is that arm's elbow or forearm: it does not make the
     #: missing hand by swapping names (0: off)
     own_arm_width: float = 1.5
+    #: a held hand (hold_frames) is reported only while this share of its box is foreground
+    #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)
+    hold_min_foreground: float = 0.2
 
     def __post_init__(self) -> None:
         if self.work_width < 64:
@@ -549,6 +552,7 @@ class Tracker:
         self._update_status()
         t0 = time.perf_counter()
         self.body.observe(depth_w, fg_w, self.scale)  # the 3D model's image evidence
+        self._out_fg = fg_w  # (_outputs: a held hand is reported only on the person)
         joints, targets = self._outputs(depth_w is not None)
         tm["body"] = (time.perf_counter() - t0) * 1e3
         tm["total"] = (time.perf_counter() - t_start) * 1e3
@@ -1330,6 +1334,23 @@ class Tracker:
             self._held[name] = 0
             self._palm[name] = None
 
+    def _held_on_person(self, g) -> bool:
+        """A held hand's last place ``g`` (working px: u, v, depth, width, ...) is still on
+        the person: at least ``hold_min_foreground`` of its box is foreground (the person
+        turned or walked away from it: no hand is reported on the room). True without a
+        foreground."""
+        fg = getattr(self, "_out_fg", None)
+        k = self.options.hold_min_foreground
+        if fg is None or k <= 0:
+            return True
+        H, W = fg.shape
+        r = max(1.0, 0.5 * float(g[3]))
+        x0, x1 = int(max(0, g[0] - r)), int(min(W, g[0] + r + 1))
+        y0, y1 = int(max(0, g[1] - r)), int(min(H, g[1] + r + 1))
+        if x1 <= x0 or y1 <= y0:
+            return False
+        return float(fg[y0:y1, x0:x1].mean()) >= k
+
     def _on_own_arm(self, point, shoulder, hand, half: float) -> bool:
         """True when ``point`` lies on the tracked ``hand``'s own arm: within
         ``own_arm_width`` hand half-sides of the segment from its ``shoulder`` to it (its
@@ -1410,7 +1431,8 @@ class Tracker:
             g = self._good[h]
             if not t.active and g is not None:
                 self._held[h] += 1  # (an active hand counts in _track_hands)
-            if g is not None and 0 < self._held[h] <= o.hold_frames:
+            if g is not None and 0 < self._held[h] <= o.hold_frames \
+                    and self._held_on_person(g):
                 parts[h] = PartObservation((g[0] * inv, g[1] * inv), g[2] if have_depth else None,
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)

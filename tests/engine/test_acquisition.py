@@ -3,6 +3,7 @@ holds by depth alone is no hand, a tracked hand's own elbow does not rename it, 
 profile cascade gets its turn where the frontal one fired only on things that are no face."""
 
 import numpy as np
+import pytest
 
 from tracker.calib import Calibration
 from tracker.face import FaceDetector, FaceOptions, Region
@@ -105,3 +106,37 @@ def test_the_profile_cascade_is_tried_where_the_frontal_one_fired_on_no_face():
     tr2._frames = tr._frames
     tr2._look_for_face(col, col[::2, ::2].copy(), None, None, fg_full, fg_w, True)
     assert len([c for c in calls if isinstance(c, tuple)]) == 1
+
+
+@pytest.mark.slow
+def test_real_kinect_hands_are_found_on_the_person_only(shared_data):
+    """The real Kinect recording (the person there from frame 0, arms down, turning round):
+    every hand the tracker reports lies on the person's mask (grown by half a face: the mask's
+    outline is rough), never on the room (a hand held at its last place on skin while the
+    person turned away from it was reported on the room for 14 frames: 14 of 190 reports)."""
+    import cv2
+    from dataclasses import replace as _replace
+
+    from tracker.types import Frame
+
+    root = shared_data / "rgbd_kinect_person_upper_body_uva_cv2"
+    cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
+    cal = _replace(cal, K=np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]]))
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (41, 41))
+    reported = off = 0
+    for i in range(0, 100):
+        c = cv2.imread(str(root / f"{i:010d}.jpg"))
+        d = cv2.imread(str(root / f"{i:010d}_depth.png"), cv2.IMREAD_UNCHANGED)
+        m = cv2.imread(str(root / f"{i:010d}_mask.jpg"), cv2.IMREAD_GRAYSCALE) > 127
+        m = cv2.dilate(m.astype(np.uint8), grow) > 0
+        r = tr.process(Frame(i, i / 30.0, c, d))
+        for name in ("left_hand", "right_hand"):
+            j = r.joints[name]
+            if j is None:
+                continue
+            reported += 1
+            u, v = int(round(j.uv[0])), int(round(j.uv[1]))
+            off += not (0 <= u < 640 and 0 <= v < 480 and m[v, u])
+    assert reported >= 50, f"only {reported} hand reports in 100 frames"
+    assert off <= 0.05 * reported, f"{off} of {reported} hand reports off the person"

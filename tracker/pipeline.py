@@ -148,6 +148,22 @@ class TrackerOptions:
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
     name: str = "default"
+    #: a search whose frontal detections all failed the checks (contrast, depth, on top of
+    #: the person) tries the profile cascade where the frontal one had fired (Haar tries it
+    #: only where the frontal cascade found nothing): the studio's three-quarter walk-in
+    #: behind a yellow sweater's chest detection (calm seed 11)
+    profile_after_rejected: bool = True
+    #: a skin cluster becomes a hand only where the colour differs from the learned
+    #: background on at least this share (most) of its box's skin pixels (0: off). Measured
+    #: (stereo leave seed 7): hands 0.89-1.0, the picture beside the head 0.12-0.37
+    hand_min_changed: float = 0.3
+    #: a free skin cluster within this many hand half-sides of the tracked hand's arm (the
+    #: segment from its shoulder to it) is that arm's elbow or forearm: it does not make the
+    #: missing hand by swapping names (0: off)
+    own_arm_width: float = 1.5
+    #: a held hand (hold_frames) is reported only while this share of its box is foreground
+    #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)
+    hold_min_foreground: float = 0.2
 
     def __post_init__(self) -> None:
         if self.work_width < 64:
@@ -181,7 +197,7 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
-            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0,
+            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0),
             body=BodyOptions.paper(), name="paper")
 
@@ -476,6 +492,7 @@ class Tracker:
         fg_full = fg_w = bins = None
         fg_ready = False
         ahead_ms = p.fg_input.ms if p.fg_input is not None else 0.0
+        self._color_vote = None
         if self.foreground is not None:
             hint = self._person_hint()
             if p.fg_error:
@@ -489,6 +506,7 @@ class Tracker:
                     else:
                         dec = self.foreground.decide(p.fg_input, hint)
                     fg_full, fg_ready = dec.mask, bool(dec.ready)
+                    self._color_vote = dec.color_vote  # (_find_hands: the colour changed)
                     if p.learn_later is not None:
                         p.learn_later(dec, hint)  # learned in the worker, before the next frame
                     else:
@@ -546,6 +564,7 @@ class Tracker:
         self._update_status()
         t0 = time.perf_counter()
         self.body.observe(depth_w, fg_w, self.scale)  # the 3D model's image evidence
+        self._out_fg = fg_w  # (_outputs: a held hand is reported only on the person)
         joints, targets = self._outputs(depth_w is not None)
         tm["body"] = (time.perf_counter() - t0) * 1e3
         tm["total"] = (time.perf_counter() - t_start) * 1e3
@@ -737,20 +756,34 @@ class Tracker:
         # leaves the mirrored profile search to the next one (the same work as both on one
         # frame, but no frame pays for both)
         self._mirror_next = profile and flips == (False,) and not dets
-        if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
-            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
-        if depth_w is not None:
-            # a human face's physical size; and while no background is known (the whole frame
-            # is searched) a real head stands out in depth from what is beside it
-            dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
-                                                        part=parts)]
         self._fg_components = None
-        if parts:  # a face part counts only inside a head the silhouette holds round it
-            dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
-                    if d is not None]
-        if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
-            # part's head is, by silhouette_head's own test at the head's depth)
-            dets = [d for d in dets if d.head is not None or self._on_top(d, fg_w, depth_w)]
+
+        def vet(dets):
+            if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
+                dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
+            if depth_w is not None:
+                # a human face's physical size; and while no background is known (the whole
+                # frame is searched) a real head stands out in depth from what is beside it
+                dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
+                                                            part=parts)]
+            if parts:  # a face part counts only inside a head the silhouette holds round it
+                dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
+                        if d is not None]
+            if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
+                # part's head is, by silhouette_head's own test at the head's depth)
+                dets = [d for d in dets
+                        if d.head is not None or self._on_top(d, fg_w, depth_w)]
+            return dets
+
+        frontal = [d for d in dets if not d.profile]
+        dets = vet(dets)
+        if (not dets and frontal and profile and o.profile_after_rejected
+                and not (fo.profile_alternate and mirror_next)):
+            # the frontal cascade fired only on things that are no face (a patterned
+            # sweater's chest): the profile cascade, skipped where it fired, is tried now
+            dets = vet(self.face.process_regions(col, regions, fg_full if fg_ready else None,
+                                                 use_profile=True, parts=parts,
+                                                 profile_flips=flips, use_frontal=False))
         if not dets:
             self._pending = []
             self._idle_thumb = thumb
@@ -1275,6 +1308,8 @@ class Tracker:
         hcx = hb[0] + hb[2] / 2
         cands = self.finder.process(skin, half, self._shoulders(), self.rng)
         self._clusters = [c.cluster.centre for c in cands]
+        if self.options.hand_min_changed > 0:
+            cands = [c for c in cands if self._colour_changed(c.centre, half, skin)]
         if not cands:
             return
         taken = [tuple(self.hands[h].state.estimate[:2]) for h in HANDS if self.hands[h].active]
@@ -1289,11 +1324,14 @@ class Tracker:
             # not when the tracked hand's forearm leads to its own side's elbow)
             have = HANDS[1 - HANDS.index(missing[0])]
             tx = self.hands[have].state.estimate[0]
+            own = self._shoulders()["left" if have == "left_hand" else "right"]
             for j, c in enumerate(cands):
                 far = all(math.hypot(c.centre[0] - t[0], c.centre[1] - t[1]) >= 2.0 * half
                           for t in taken)
                 if far and abs(c.centre[0] - tx) > half and \
-                        (c.centre[0] > tx) == (missing[0] == "right_hand"):
+                        (c.centre[0] > tx) == (missing[0] == "right_hand") and \
+                        not self._on_own_arm(c.centre, own,
+                                             tuple(self.hands[have].state.estimate[:2]), half):
                     # the candidate is where the tracked hand should be: swap, then take it
                     self.hands[missing[0]].state = self.hands[have].state
                     self.hands[have].state = None
@@ -1314,6 +1352,55 @@ class Tracker:
             self._merge[name] = 0
             self._held[name] = 0
             self._palm[name] = None
+
+    def _held_on_person(self, g) -> bool:
+        """A held hand's last place ``g`` (working px: u, v, depth, width, ...) is still on
+        the person: at least ``hold_min_foreground`` of its box is foreground (the person
+        turned or walked away from it: no hand is reported on the room). True without a
+        foreground."""
+        fg = getattr(self, "_out_fg", None)
+        k = self.options.hold_min_foreground
+        if fg is None or k <= 0:
+            return True
+        H, W = fg.shape
+        r = max(1.0, 0.5 * float(g[3]))
+        x0, x1 = int(max(0, g[0] - r)), int(min(W, g[0] + r + 1))
+        y0, y1 = int(max(0, g[1] - r)), int(min(H, g[1] + r + 1))
+        if x1 <= x0 or y1 <= y0:
+            return False
+        return float(fg[y0:y1, x0:x1].mean()) >= k
+
+    def _on_own_arm(self, point, shoulder, hand, half: float) -> bool:
+        """True when ``point`` lies on the tracked ``hand``'s own arm: within
+        ``own_arm_width`` hand half-sides of the segment from its ``shoulder`` to it (its
+        elbow or bare forearm, which is no other hand whatever side of it it is on)."""
+        k = self.options.own_arm_width
+        if k <= 0:
+            return False
+        p, a, b = (np.asarray(v, float) for v in (point, shoulder, hand))
+        ab = b - a
+        t = float(np.clip(np.dot(p - a, ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0))
+        return float(np.hypot(*(p - (a + t * ab)))) <= k * half
+
+    def _colour_changed(self, centre, half: float, skin: np.ndarray) -> bool:
+        """False when the skin in the hand box round ``centre`` (working pixels) is the
+        learned background's colour on less than ``hand_min_changed`` of its pixels: a skin-
+        coloured picture that the mask holds through depth alone (stereo's smeared depth
+        beside the head), not a hand that came in front of the background. True without a
+        colour model (its vote abstains where nothing was learned)."""
+        vote = getattr(self, "_color_vote", None)
+        if vote is None:
+            return True
+        H, W = skin.shape
+        x0, x1 = int(max(0, centre[0] - half)), int(min(W, centre[0] + half + 1))
+        y0, y1 = int(max(0, centre[1] - half)), int(min(H, centre[1] + half + 1))
+        ys, xs = np.nonzero(skin[y0:y1, x0:x1])
+        if xs.size == 0:
+            return True
+        vh, vw = vote.shape
+        vy = np.minimum(((ys + y0 + 0.5) * vh / H).astype(np.intp), vh - 1)
+        vx = np.minimum(((xs + x0 + 0.5) * vw / W).astype(np.intp), vw - 1)
+        return float(vote[vy, vx].mean()) >= self.options.hand_min_changed
 
     def _update_status(self) -> None:
         if self.head.active:
@@ -1363,7 +1450,8 @@ class Tracker:
             g = self._good[h]
             if not t.active and g is not None:
                 self._held[h] += 1  # (an active hand counts in _track_hands)
-            if g is not None and 0 < self._held[h] <= o.hold_frames:
+            if g is not None and 0 < self._held[h] <= o.hold_frames \
+                    and self._held_on_person(g):
                 parts[h] = PartObservation((g[0] * inv, g[1] * inv), g[2] if have_depth else None,
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)

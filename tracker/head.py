@@ -102,6 +102,20 @@ class HeadBoxOptions:
     recheck_deadband: float = 0.3
     recheck_depth_m: float = 0.15  # ...and its depth within this of the head's (with depth)
     recheck_profile_every: int = 2  # the profile cascade on one re-check in this many
+    # ---- top check: the head is the top of its person. Every top_check_every frames the
+    # foreground (at the head's depth within top_check_band_m, where depth is known) in the
+    # box's central columns is followed up from the box's top edge; a run longer than
+    # top_check_heads box heights means the box sits on the body (a face-like pattern on a
+    # shirt started it while the head was still out of the image, or it slid down). Haar
+    # then searches the silhouette above the box, and a face found there that is the top of
+    # its person restarts the head on it (0: off)
+    top_check_every: int = 4
+    top_check_heads: float = 0.6
+    top_check_band_m: float = 0.3
+    #: ...the region searched: this many head widths either side of the box's centre, faces
+    #: top_check_sizes times the tracked face's width
+    top_check_pad: float = 1.2
+    top_check_sizes: tuple[float, float] = (0.6, 1.6)
     # ---- depth support (with depth): a head particle loses up to support_weight of its
     # weight by the share of its box's depth samples that are not at the head's depth
     # (within support_gate_m): a box half on the wall is not on the head even where the
@@ -153,6 +167,12 @@ class HeadBoxOptions:
                              "'stereo'")
         if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
             raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
+        if self.top_check_every < 0 or self.top_check_heads <= 0 or self.top_check_band_m <= 0 \
+                or self.top_check_pad <= 0 or not 0 < self.top_check_sizes[0] < 1 \
+                < self.top_check_sizes[1]:
+            raise ValueError("HeadBoxOptions: top_check_every >= 0 (0: never), "
+                             "top_check_heads, top_check_band_m, top_check_pad > 0, "
+                             "top_check_sizes (lo < 1 < hi)")
 
 
 def head_box_from_face(box, profile: bool, options: HeadBoxOptions, z: float | None = None,
@@ -336,3 +356,25 @@ def outline_centre(mask: np.ndarray, depth: np.ndarray, z: float, seed, head_w: 
     if ok.sum() < min_rows * band.shape[0]:
         return None
     return float(np.median((left[ok] + right[ok]) / 2.0)) + x0
+
+
+def foreground_above(mask: np.ndarray, depth: np.ndarray | None, z: float | None, box,
+                     gate_m: float, columns=(-0.25, 0.0, 0.25)) -> float:
+    """How far the person goes on above the box ``box`` (x, y, w, h; the mask's pixels): in
+    each of the box's ``columns`` (offsets from its centre, in box widths) the number of
+    rows of ``mask`` (and, with ``depth`` and ``z``, within ``gate_m`` of ``z`` where the
+    depth is known: holes count as the person) running up without a gap from the row above
+    the box's top edge; the median over the columns, in pixels. 0 for a box at the top."""
+    x, y, w, _ = box
+    H, W = mask.shape[:2]
+    top = int(min(H, np.floor(y)))
+    if top <= 0:
+        return 0.0
+    xs = np.clip(np.rint(x + w / 2 + w * np.asarray(columns, float)).astype(np.intp), 0, W - 1)
+    on = mask[:top, xs].astype(bool)
+    if depth is not None and z is not None:
+        with np.errstate(invalid="ignore"):
+            on &= ~(np.abs(depth[:top, xs] - z) > gate_m)
+    off = ~on[::-1]
+    run = np.where(off.any(axis=0), off.argmax(axis=0), top)
+    return float(np.median(run))

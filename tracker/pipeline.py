@@ -38,7 +38,8 @@ from .face import FaceDetection, FaceDetector, FaceOptions, Region, search_regio
 from .foreground import Foreground, ForegroundOptions
 from .hands import HandFinder, HandFinderOptions, HandTracker, assign_candidates, hand_options
 from .head import (HeadBoxOptions, HeadTracker, depth_support, head_box_from_face,
-                   head_options, outline_centre, pick_recheck, recheck_region,
+                   foreground_above, head_options, outline_centre, pick_recheck,
+                   recheck_region,
                    silhouette_head)
 from .histogram import HistogramOptions, bin_image
 from .identity import assign_tips
@@ -500,6 +501,8 @@ class Tracker:
         self._frames += 1
         if self.head.active:
             self._track_head(bins, depth_w, fg_w, col)
+            if self.head.active:
+                self._top_check(col, small, bins, depth_w, fg_full, fg_w)
         tm["head"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if not self.head.active:
@@ -788,6 +791,50 @@ class Tracker:
                     < o.alive_change:
                 return
         self._start_head(col, small, bins, depth_w, d)
+
+    def _top_check(self, col, small, bins, depth_w, fg_full, fg_w) -> None:
+        """The head is the top of its person (``HeadBoxOptions.top_check_*``): every
+        ``top_check_every`` frames of a head's track, when the person's foreground (at the
+        head's depth) runs on above the box for more than ``top_check_heads`` box heights,
+        Haar searches the silhouette above it; a face there that passes the acquisition's
+        tests (contrast, depth relief and size, the top of its person) restarts the head on
+        it. A face-like pattern on a shirt that started the head while the real head was out
+        of the image (a person walking in at the image's edge) is left this way; a second
+        person's face is not taken (it is not on this person's foreground above the box)."""
+        o = self.options
+        hb = o.head_box
+        st = self.head.state
+        if hb.top_check_every <= 0 or fg_w is None or st is None \
+                or st.age % hb.top_check_every != 0:
+            return
+        b = self.head.box()
+        if b is None:
+            return
+        x, y, w, h = b
+        run = foreground_above(fg_w, depth_w, st.depth, b, hb.top_check_band_m)
+        if run <= hb.top_check_heads * h:
+            return
+        inv = 1.0 / self.scale
+        cx = x + w / 2
+        fw = w / o.head_box_w * inv  # the tracked face's width, full pixels
+        lo, hi = hb.top_check_sizes
+        reg = Region(int(max(0, (cx - hb.top_check_pad * w) * inv)),
+                     int(max(0, (y - run - 0.5 * h) * inv)),
+                     int(min(self.W, math.ceil((cx + hb.top_check_pad * w) * inv))),
+                     int(min(self.H, math.ceil((y + 0.25 * h) * inv))), lo * fw, hi * fw)
+        if reg.x1 - reg.x0 < lo * fw or reg.y1 - reg.y0 < lo * fw:
+            return
+        dets = self.face.process_regions(col, [reg], fg_full)
+        dets = [d for d in dets if d.centre[1] < y * inv]  # above the box's top edge
+        if o.face_min_contrast > 0:
+            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
+        if depth_w is not None:
+            dets = [d for d in dets if self._stands_out(d, depth_w, relief=False)]
+        self._fg_components = None  # this frame's silhouette for _on_top
+        dets = [d for d in dets if self._on_top(d, fg_w, depth_w)]
+        self._fg_components = None
+        if dets:
+            self._start_head(col, small, bins, depth_w, dets[0])
 
     def _on_top(self, det: FaceDetection, fg_w: np.ndarray, depth_w=None) -> bool:
         """True when the face is at the top of its foreground region: the person region it lies

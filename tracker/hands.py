@@ -142,6 +142,16 @@ class HandFinderOptions:
     # a tracker wrongly on the other hand's arm then blinded both, cross walk-in; measured
     # over cross RGB-D/stereo seeds 7/11: mean hand 51.5 % on, 55.2 % off)
     two_hand_blind: bool = False
+    # ...and with depth that region is first cut where its depth steps by more than
+    # split_depth_m (an arm crossing in front of the other stands out by about its own
+    # thickness, 6-10 cm; a hand's own relief is 2-3 cm): each forearm is then its own piece
+    # and its hand the piece's far end from its shoulder (hands raised crossed at the face:
+    # the hand behind the other's forearm was no end of the joint region; 0: off)
+    split_depth_m: float = 0.05
+    split_kinds: tuple[str, ...] = ("rgbd",)  # stereo's depth steps are smeared and false
+    # both hand trackers this many frames on one hand (within the tracker's merge_distance):
+    # the weaker is looked for again (Tracker._split_pair; 0: off)
+    pair_merge_frames: int = 12
     # which arm a hand is on, from its bare forearm (arm_side): the elbow is put arm_reach
     # hand lengths (tip_length boxes) from the hand along the forearm seen 1-2 hand lengths
     # from it (half a hand plus the forearm: ~35 cm; a hand length is 1.2 boxes of 0.9 face
@@ -166,6 +176,10 @@ class HandFinderOptions:
     # frames in a row were named the wrong way round (they came out of a crossing on each
     # other's hands): swapped; 0: off (then only after TrackerOptions.swap_frames)
     cross_wrong_frames: int = 2
+    # ...or one forearm leads to the other side's elbow and the other's is unknown (its hand
+    # on the other arm's end: an elbow of the X, or the forearm hidden) for this many frames
+    # in a row, never leading to its own (0: off)
+    cross_one_sided_frames: int = 6
     # two hand points within reach of both trackers: each +-1 of a point's forearm evidence
     # (arm_side: its elbow on the tracker's own side or the other's) takes this many hand
     # sizes off or onto the point's distance in the trackers' joint assignment; 0: off
@@ -230,7 +244,10 @@ class HandFinderOptions:
                 or self.arm_thin <= 0 \
                 or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
                 or self.arm_check_every < 0 or self.cross_wrong_frames < 0 \
-                or self.tip_side_cost < 0 or self.tip_side_apart < 0:
+                or self.cross_one_sided_frames < 0 \
+                or self.tip_side_cost < 0 or self.tip_side_apart < 0 \
+                or self.split_depth_m < 0 or self.pair_merge_frames < 0 \
+                or not set(self.split_kinds) <= {"rgbd", "stereo", "mono"}:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
                              ">= 0, arm_reach > 0")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
@@ -590,11 +607,13 @@ class HandFinder:
 
     def tips(self, m: np.ndarray, hand_half: float,
              shoulders: dict[str, tuple[float, float]],
-             hands: list[tuple[float, float]] = ()) -> list[tuple[float, float]]:
-        """One hand point per connected skin region big enough to be a hand; two for a
-        region that holds both tracked ``hands`` (their predicted points) and has two arm's
-        ends away from the shoulders (:func:`arm_ends`: crossed bare forearms are one X of
-        skin, and its one far end was the crossing)."""
+             hands: list[tuple[float, float]] = (),
+             depth: np.ndarray | None = None) -> list[tuple[float, float]]:
+        """One hand point per connected skin region big enough to be a hand; for a region
+        that holds both tracked ``hands`` (their predicted points): one per piece of it
+        apart in ``depth`` (:func:`depth_pieces`, the mask's metres), else two when it has
+        two arm's ends away from the shoulders (:func:`arm_ends`: crossed bare forearms are
+        one X of skin, and its one far end was the crossing)."""
         import cv2
 
         area = (2 * hand_half) ** 2
@@ -616,6 +635,15 @@ class HandFinder:
             if self.options.two_hand_ends and len(hands) >= 2 and shoulders and sum(
                     _on_region(lab, i, hp, self.options.two_hand_gate * hand_half)
                     for hp in hands) >= 2:
+                pieces = depth_pieces(lab[y:y + h, x:x + w] == i,
+                                      None if depth is None else depth[y:y + h, x:x + w],
+                                      self.options.split_depth_m, min_size)
+                if len(pieces) >= 2:
+                    # forearms over each other at different depths: one hand point a piece
+                    for q in pieces:
+                        q = q + (x, y)
+                        out.append(self._tip(q, tuple(q.mean(axis=0)), hand_half, shoulders))
+                    continue
                 ends = arm_ends(pts, length, shoulders,
                                 min_branch=self.options.two_hand_branch,
                                 both_shoulders=self.options.two_hand_shoulders)
@@ -761,6 +789,41 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length
     p = points[cap].mean(axis=0)
     return float(p[0]), float(p[1])
+
+
+def depth_pieces(region: np.ndarray, depth: np.ndarray | None, gap: float,
+                 min_size: int) -> list[np.ndarray]:
+    """The pieces of the boolean ``region`` (a crop) cut where its ``depth`` (metres, NaN
+    unknown, same crop) steps by more than ``gap`` between 4-neighbours: the farther pixel of
+    each such pair is dropped, so an arm seen behind the other is parted from it. Each piece
+    of at least ``min_size`` pixels as (M, 2) integer x, y crop points, largest first; ``[]``
+    when the region is not cut into two such pieces (one depth, no depth, ``gap`` 0)."""
+    import cv2
+
+    if depth is None or gap <= 0 or depth.shape != region.shape:
+        return []
+    z = np.where(region, depth, np.nan)
+    far = np.zeros(region.shape, bool)
+    with np.errstate(invalid="ignore"):
+        dx = z[:, 1:] - z[:, :-1]  # > gap: the right pixel is the farther
+        dy = z[1:, :] - z[:-1, :]
+        far[:, 1:] |= dx > gap
+        far[:, :-1] |= dx < -gap
+        far[1:, :] |= dy > gap
+        far[:-1, :] |= dy < -gap
+    if not far.any():
+        return []
+    keep = (region & ~far).view(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(keep, connectivity=4)
+    big = [k for k in range(1, n) if stats[k, cv2.CC_STAT_AREA] >= min_size]
+    if len(big) < 2:
+        return []
+    big.sort(key=lambda k: -stats[k, cv2.CC_STAT_AREA])
+    out = []
+    for k in big:
+        yy, xx = np.nonzero(lab == k)
+        out.append(np.stack([xx, yy], axis=1).astype(np.float64))
+    return out
 
 
 def cap_pieces(points: np.ndarray, cap: np.ndarray) -> list[np.ndarray]:

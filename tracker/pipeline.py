@@ -520,7 +520,9 @@ class Tracker:
             self._arm_inputs = (depth_w, fg_w)  # the sleeved forearms' evidence (_arms_agree)
             tips = self.finder.tips(skin, self._hand_half(), self._shoulders(),
                                     [tuple(h.state.estimate[:2] + h.state.estimate[4:6])
-                                     for h in self.hands.values() if h.active])
+                                     for h in self.hands.values() if h.active],
+                                    depth_w if cal.kind in self.finder.options.split_kinds
+                                    else None)
         tm["skin"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if self.head.active:
@@ -1142,6 +1144,35 @@ class Tracker:
                 trk.reset()
                 self._merge[name] = 0
                 self._notip[name] = 0
+        self._split_pair(taken, half)
+
+    def _split_pair(self, taken: dict, half: float) -> None:
+        """Both trackers on one hand for ``pair_merge_frames`` frames in a row (within
+        ``merge_distance`` hand sizes of each other): the weaker is reset and looked for
+        again (:meth:`_find_hands`, away from the other). Weaker: without a hand point while
+        the other has one, else the lower score. Before, each counted only the frames it was
+        the lower-scoring one, and with the scores alternating neither reached
+        ``merge_frames`` (``sign`` RGB-D seed 7: both on the left hand for 45 frames)."""
+        o, fo = self.options, self.finder.options
+        lh, rh = self.hands["left_hand"], self.hands["right_hand"]
+        if fo.pair_merge_frames <= 0 or not (lh.active and rh.active):
+            self._pair_close = 0
+            return
+        e, f = lh.state.estimate, rh.state.estimate
+        close = math.hypot(e[0] - f[0], e[1] - f[1]) < o.merge_distance * 2 * half
+        self._pair_close = getattr(self, "_pair_close", 0) + 1 if close else 0
+        if self._pair_close < fo.pair_merge_frames:
+            return
+        tl, tr = taken.get("left_hand") is not None, taken.get("right_hand") is not None
+        if tl != tr:
+            weak = "right_hand" if tl else "left_hand"
+        else:
+            weak = "left_hand" if lh.state.score < rh.state.score else "right_hand"
+        self._last_hand[weak] = None  # its place is the other hand's
+        self.hands[weak].reset()
+        self._merge[weak] = 0
+        self._notip[weak] = 0
+        self._pair_close = 0
 
     def _tip_assignment(self, tips, half: float) -> dict[str, np.ndarray]:
         """Each running hand tracker's hand point of this frame: both trackers assigned
@@ -1197,8 +1228,14 @@ class Tracker:
             # the wrong way round); before, they waited swap_frames (1 s) for it
             self._cross_wrong = (getattr(self, "_cross_wrong", 0) + 1
                                  if crossed and agree <= -2 else 0)
+            # one-sided: one forearm names the other side, the other forearm nothing, frame
+            # after frame (cross RGB-D seed 11 frames 237-262: the right tracker lagged and
+            # took the uncrossing left hand, the left its right hand, named wrong 26 frames)
+            self._cross_one = (getattr(self, "_cross_one", 0) + 1
+                               if crossed and agree <= -1 else 0)
         else:
             self._cross_wrong = 0
+            self._cross_one = 0
         self._crossed = self._crossed + 1 if crossed else 0
         if lh.state.estimate[0] - margin > rh.state.estimate[0]:
             self._pair_seen = True
@@ -1213,10 +1250,13 @@ class Tracker:
             self._arm_wrong = 0
         wrong = (getattr(self, "_arm_wrong", 0) >= max(1, fo.arm_wrong_checks)
                  or (fo.cross_wrong_frames > 0
-                     and getattr(self, "_cross_wrong", 0) >= fo.cross_wrong_frames))
+                     and getattr(self, "_cross_wrong", 0) >= fo.cross_wrong_frames)
+                 or (fo.cross_one_sided_frames > 0
+                     and getattr(self, "_cross_one", 0) >= fo.cross_one_sided_frames))
         if self._crossed >= limit or wrong:
             self._arm_wrong = 0
             self._cross_wrong = 0
+            self._cross_one = 0
             lh.state, rh.state = rh.state, lh.state
             self._good = {"left_hand": self._good["right_hand"],
                           "right_hand": self._good["left_hand"]}

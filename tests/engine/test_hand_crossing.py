@@ -268,7 +268,7 @@ def test_crossed_hands_whose_forearms_both_lead_the_other_way_are_renamed_at_onc
     assert tr.hands["left_hand"].state.estimate[0] == lh[0]  # swapped after 2 frames
     assert tr.hands["right_hand"].state.estimate[0] == rh[0]
     # off: they wait for swap_frames (a second), as before
-    tr = _tracker(m, lh, rh, cross_wrong_frames=0)
+    tr = _tracker(m, lh, rh, cross_wrong_frames=0, cross_one_sided_frames=0)
     for _ in range(tr.options.swap_frames - 1):
         tr._check_sides()
     assert tr.hands["left_hand"].state.estimate[0] == rh[0]

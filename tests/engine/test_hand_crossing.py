@@ -182,7 +182,7 @@ def test_real_signing_hands_keep_their_names_through_crossings_and_meetings(shar
     half = 0.45 * 36.0
     joint = _replay(tracks, lambda p, e, t, g: assign_tips(p, t, g), half)
     old = _replay(tracks, _old_rule, half)
-    assert joint <= 0.12
+    assert joint <= 0.09  # measured 0.0838 (bound 0.12 before session 6)
     assert old >= 2 * joint
 
 

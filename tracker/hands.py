@@ -248,8 +248,9 @@ class HandFinderOptions:
                 or self.tip_side_cost < 0 or self.tip_side_apart < 0 \
                 or self.split_depth_m < 0 or self.pair_merge_frames < 0 \
                 or not set(self.split_kinds) <= {"rgbd", "stereo", "mono"}:
-            raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin "
-                             ">= 0, arm_reach > 0")
+            raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin, "
+                             "split_depth_m, pair_merge_frames, cross_one_sided_frames >= 0, "
+                             "arm_reach > 0, split_kinds among 'rgbd', 'stereo', 'mono'")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
                 or self.template_gap_m <= 0 or self.template_clear < 0 \
                 or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0 \

@@ -182,7 +182,7 @@ def test_real_signing_hands_keep_their_names_through_crossings_and_meetings(shar
     half = 0.45 * 36.0
     joint = _replay(tracks, lambda p, e, t, g: assign_tips(p, t, g), half)
     old = _replay(tracks, _old_rule, half)
-    assert joint <= 0.12
+    assert joint <= 0.09  # measured 0.0838 (bound 0.12 before session 6)
     assert old >= 2 * joint
 
 
@@ -268,7 +268,7 @@ def test_crossed_hands_whose_forearms_both_lead_the_other_way_are_renamed_at_onc
     assert tr.hands["left_hand"].state.estimate[0] == lh[0]  # swapped after 2 frames
     assert tr.hands["right_hand"].state.estimate[0] == rh[0]
     # off: they wait for swap_frames (a second), as before
-    tr = _tracker(m, lh, rh, cross_wrong_frames=0)
+    tr = _tracker(m, lh, rh, cross_wrong_frames=0, cross_one_sided_frames=0)
     for _ in range(tr.options.swap_frames - 1):
         tr._check_sides()
     assert tr.hands["left_hand"].state.estimate[0] == rh[0]

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .clothes import TorsoSurface, torso_surface
 from .histogram import HistogramOptions
 from .particles import MotionModel
 from .skin import Cluster, SkinModel, SkinOptions, name_hands, reducing_kmeans
@@ -202,6 +203,23 @@ class HandFinderOptions:
     # (a hand at the chin is wider than the neck), and stays; unlearned cells are removed
     skin_template: bool = True
     skin_template_max: float = 0.25
+    # with depth, the clothing's colours are removed only on the torso (tracker.clothes): in
+    # its column (torso_half_width face widths either side of the face's centre, from the
+    # chin down) and not more than the gap nearer than its surface (a plane fitted robustly
+    # to the chest rows' foreground depths, one to the rows from the hips down; the gap is
+    # torso_gap_sd robust standard deviations of the surface's residuals, at least
+    # torso_gap_m). A shirt of the skin's colours taught the clothing rule the hands' colours
+    # too: the hands beside the body and in front of it went with it (RGB-D `skin` seed 11
+    # 0.0/11.6 %). False: anywhere (the rule without depth)
+    torso_clothes: bool = True
+    torso_half_width: float = 1.0
+    torso_gap_m: float = 0.05
+    torso_gap_sd: float = 2.5
+    torso_points: int = 1500  # foreground pixels with depth at most, per plane
+    # ...and every skin-coloured pixel on the torso's surface is removed, not only the
+    # clothing's colours (a shirt of the skin's colours left specks of the face's own colours
+    # on the chest, and a hand tracker sat on them)
+    torso_any_colour: bool = True
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -240,6 +258,10 @@ class HandFinderOptions:
             raise ValueError("HandFinderOptions: template_cells >= 1, template_rate in (0, 1], "
                              "template_gap_m > 0, template_clear >= 0, template_quantile, "
                              "skin_template_max in [0, 1]")
+        if self.torso_half_width <= 0 or self.torso_gap_m <= 0 or self.torso_gap_sd < 0 \
+                or self.torso_points < 10:
+            raise ValueError("HandFinderOptions: torso_half_width, torso_gap_m > 0, "
+                             "torso_gap_sd >= 0, torso_points >= 10")
 
 
 @dataclass(frozen=True)
@@ -441,6 +463,18 @@ class HandFinder:
         known = [c for c in self._parts if c is not None]
         self.clothes = np.stack(known) if known else None
 
+    def _torso(self, depth, fg, head_box) -> TorsoSurface:
+        """The torso's column and depth surface below the face box (tracker.clothes)."""
+        o = self.options
+        x, y, w, h = head_box
+        y0 = y + h + o.neck_below * h
+        # from the face zone's bottom (skin_mask's zone, with depth): the zone's own depth rule
+        # judges a hand at the chin or on the neck
+        top = y + h / 2 + o.face_margin_depth * h * 0.75
+        return torso_surface(depth, fg, head_box, o.torso_half_width, top,
+                             (y0, y0 + o.chest_height * h), o.torso_gap_m, o.torso_gap_sd,
+                             o.torso_points)
+
     def skin_mask(self, skin_lut: np.ndarray, index: np.ndarray, foreground: np.ndarray | None,
                   head_box: tuple[float, float, float, float] | None,
                   depth: np.ndarray | None = None, head_depth: float | None = None,
@@ -469,6 +503,13 @@ class HandFinder:
                 if clothing.any():
                     ys, xs = np.nonzero(m)
                     drop = clothing[self._coarse(index[ys, xs], bits)]
+                    if has_depth and self.options.torso_clothes:
+                        torso = self._torso(depth, foreground, head_box)
+                        if self.options.torso_any_colour:
+                            drop = np.ones_like(drop)
+                        if drop.any():
+                            drop[drop] = torso.on_torso(xs[drop], ys[drop],
+                                                        depth[ys[drop], xs[drop]])
                     zc = [z for z in self._parts_z if z is not None]
                     if has_depth and zc and self.options.clothes_front_m > 0:
                         # nearer than the clothing's surface: an arm or hand in front of it

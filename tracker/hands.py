@@ -220,6 +220,11 @@ class HandFinderOptions:
     # clothing's colours (a shirt of the skin's colours left specks of the face's own colours
     # on the chest, and a hand tracker sat on them)
     torso_any_colour: bool = True
+    # ...when at least torso_skin_share of the chest rows' foreground in the column is of the
+    # skin's colours (a shirt of the skin's colours, a bare chest); otherwise a hand resting
+    # against the body or before it by less than the gap (stereo's depth spreads onto it)
+    # was removed (studio seed 7: stereo `calm` left 93 -> 63 %, RGB-D `sign` 80 -> 63 %)
+    torso_skin_share: float = 0.5
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -259,9 +264,9 @@ class HandFinderOptions:
                              "template_gap_m > 0, template_clear >= 0, template_quantile, "
                              "skin_template_max in [0, 1]")
         if self.torso_half_width <= 0 or self.torso_gap_m <= 0 or self.torso_gap_sd < 0 \
-                or self.torso_points < 10:
+                or self.torso_points < 10 or not 0 <= self.torso_skin_share <= 1:
             raise ValueError("HandFinderOptions: torso_half_width, torso_gap_m > 0, "
-                             "torso_gap_sd >= 0, torso_points >= 10")
+                             "torso_gap_sd >= 0, torso_points >= 10, torso_skin_share in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -475,6 +480,21 @@ class HandFinder:
                              (y0, y0 + o.chest_height * h), o.torso_gap_m, o.torso_gap_sd,
                              o.torso_points)
 
+    def _skin_torso(self, skin: np.ndarray, fg: np.ndarray | None, torso: TorsoSurface) -> bool:
+        """Whether the torso's column (its chest rows) is mostly of the skin's colours
+        (``torso_skin_share`` of its foreground): a shirt of the skin's colours or a bare
+        chest."""
+        H, W = skin.shape
+        x0, x1 = int(max(0, torso.x0)), int(min(W, torso.x1 + 1))
+        y0, y1 = int(max(0, torso.top)), int(min(H, torso.split))
+        if x1 <= x0 or y1 <= y0:
+            return False
+        s = skin[y0:y1, x0:x1]
+        if fg is not None:
+            f = fg[y0:y1, x0:x1]
+            return bool(f.any()) and s[f].mean() >= self.options.torso_skin_share
+        return s.mean() >= self.options.torso_skin_share
+
     def skin_mask(self, skin_lut: np.ndarray, index: np.ndarray, foreground: np.ndarray | None,
                   head_box: tuple[float, float, float, float] | None,
                   depth: np.ndarray | None = None, head_depth: float | None = None,
@@ -488,6 +508,7 @@ class HandFinder:
         ``shoulders`` (working pixels, at the head's depth) and ``camera`` = (focal length,
         cx, cy) in working pixels, so is skin beyond ``reach_m`` (3D) of both shoulders."""
         m = skin_lut[index]
+        lut_mask = m.copy() if self.options.torso_any_colour else m
         has_depth = depth is not None and head_depth is not None and depth.shape == m.shape
         if foreground is not None:
             m &= foreground
@@ -505,7 +526,8 @@ class HandFinder:
                     drop = clothing[self._coarse(index[ys, xs], bits)]
                     if has_depth and self.options.torso_clothes:
                         torso = self._torso(depth, foreground, head_box)
-                        if self.options.torso_any_colour:
+                        if self.options.torso_any_colour and self._skin_torso(
+                                lut_mask, foreground, torso):
                             drop = np.ones_like(drop)
                         if drop.any():
                             drop[drop] = torso.on_torso(xs[drop], ys[drop],

@@ -110,7 +110,7 @@ def test_torso_surface_column_and_rows():
 
 def test_torso_options_are_validated():
     for bad in ({"torso_half_width": 0}, {"torso_gap_m": 0}, {"torso_gap_sd": -1},
-                {"torso_points": 5}):
+                {"torso_points": 5}, {"torso_skin_share": 1.5}):
         with pytest.raises(ValueError):
             HandFinderOptions(**bad)
 
@@ -168,3 +168,22 @@ def test_a_real_torso_is_its_own_surface_and_a_hand_before_it_is_not(shared_data
         assert on[hand].mean() < 0.1, name
         checked += 1
     assert checked >= 8
+
+
+def test_a_hand_resting_on_a_shirt_not_of_the_skins_colours_is_kept(rng):
+    """Every colour is removed on the torso's surface only when the torso is mostly of the
+    skin's colours: against a blue shirt a hand resting on the belly (at the surface's depth)
+    is kept."""
+    img = background(rng)
+    fg = np.zeros(img.shape[:2], bool)
+    depth = np.full(img.shape[:2], 3.0)
+    draw_blob(img, (160, 165), (32, 75), (150, 60, 40), rng, fg, depth, 1.58)
+    draw_blob(img, (160, 60), (18, 22), SKIN, rng, fg, depth, 1.5)
+    finder, lut = _learned(img, fg, depth, HandFinderOptions())
+    hand = draw_blob(img, (165, 200), (8, 10), SKIN, rng, fg, depth, 1.57)
+    m = finder.skin_mask(lut, colour_index(img, 5), fg, FACE, depth=depth, head_depth=1.5)
+    assert m[hand].mean() > 0.8
+    # the gate off (any share): the hand on the surface goes
+    finder, lut = _learned(img, fg, depth, HandFinderOptions(torso_skin_share=0.0))
+    m = finder.skin_mask(lut, colour_index(img, 5), fg, FACE, depth=depth, head_depth=1.5)
+    assert m[hand].mean() < 0.2

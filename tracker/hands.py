@@ -210,8 +210,14 @@ class HandFinderOptions:
     # torso_gap_sd robust standard deviations of the surface's residuals, at least
     # torso_gap_m). A shirt of the skin's colours taught the clothing rule the hands' colours
     # too: the hands beside the body and in front of it went with it (RGB-D `skin` seed 11
-    # 0.0/11.6 %). False: anywhere (the rule without depth)
-    torso_clothes: bool = True
+    # 0.0/11.6 %). False: anywhere (the rule without depth).
+    # Off by default: over all ten scenarios and both seeds it loses more than it gains
+    # (bench accuracy, tree of 011cd6b vs dad0f05, L/R %: RGB-D `skin` seed 11 0.0/11.6 ->
+    # 96.1/91.4 and stereo `fast` seed 7 +9/+4, but RGB-D `intruder` seed 7 83.6/81.5 ->
+    # 56.5/61.6, `leave` seed 11 left 73.9 -> 6.3, stereo seed 11 `cross` 71.4/45.0 ->
+    # 58.1/27.3, `leave` 55.6/70.9 -> 41.0/28.4, `skin` seed 7 right 97.4 -> 67.0 RGB-D):
+    # a hand resting on or hanging over the torso lies on its surface (docs/tracker.md)
+    torso_clothes: bool = False
     torso_half_width: float = 1.0
     torso_gap_m: float = 0.05
     torso_gap_sd: float = 2.5

@@ -2,6 +2,8 @@
 front of the shirt or beside the body stays, the shirt goes (synthetic ground truth, then a
 real person's Kinect depth)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from ._blobs import SKIN, background, draw_blob
 
 FACE = (142.0, 38.0, 36.0, 44.0)  # x, y, w, h (working pixels): the face drawn at (160, 60)
 BEIGE = (105, 138, 196)  # a shirt of the skin's colours (BGR), a shade off the face's
+ON = HandFinderOptions(torso_clothes=True)  # (off by default: docs/tracker.md, Hands)
 
 
 def _person(rng, z_head=1.5, z_body=1.58, slant=0.0):
@@ -43,7 +46,7 @@ def _learned(img, fg, depth, options, z_head=1.5, frames=5):
 @pytest.mark.parametrize("slant", [0.0, 0.004])
 def test_hands_of_the_shirts_colours_before_and_beside_the_torso_are_kept(rng, slant):
     img, fg, depth, body = _person(rng, slant=slant)
-    finder, lut = _learned(img, fg, depth, HandFinderOptions())
+    finder, lut = _learned(img, fg, depth, ON)
     old, _ = _learned(img, fg, depth, HandFinderOptions(torso_clothes=False))
     # a hand 12 cm in front of the chest (its surface there: the slanted plane) and one
     # hanging beside the hip at the body's depth, both of the shirt's colours
@@ -61,7 +64,7 @@ def test_hands_of_the_shirts_colours_before_and_beside_the_torso_are_kept(rng, s
     m = old.skin_mask(lut, index, fg, FACE, depth=depth, head_depth=1.5, hands=hands)
     assert m[front].mean() < 0.3 and m[side].mean() < 0.3
     # without depth nothing changes: the colour rule everywhere
-    m = HandFinder().skin_mask(lut, index, fg, FACE)
+    m = HandFinder(ON).skin_mask(lut, index, fg, FACE)
     assert m[side].mean() < 0.3
 
 
@@ -70,11 +73,11 @@ def test_only_the_clothings_colours_go_when_any_colour_is_off(rng):
     # a patch of the face's own colour on the chest (what the clothing rule leaves of a shirt
     # of the skin's colours), at the torso's depth
     speck = draw_blob(img, (165, 185), (6, 6), SKIN, rng, fg, depth, 1.58)
-    finder, lut = _learned(img, fg, depth, HandFinderOptions(torso_any_colour=False))
+    finder, lut = _learned(img, fg, depth, replace(ON, torso_any_colour=False))
     index = colour_index(img, 5)
     m = finder.skin_mask(lut, index, fg, FACE, depth=depth, head_depth=1.5)
     assert m[speck].mean() > 0.5
-    finder, lut = _learned(img, fg, depth, HandFinderOptions())
+    finder, lut = _learned(img, fg, depth, ON)
     m = finder.skin_mask(lut, index, fg, FACE, depth=depth, head_depth=1.5)
     assert m[speck].mean() < 0.05
 
@@ -179,11 +182,11 @@ def test_a_hand_resting_on_a_shirt_not_of_the_skins_colours_is_kept(rng):
     depth = np.full(img.shape[:2], 3.0)
     draw_blob(img, (160, 165), (32, 75), (150, 60, 40), rng, fg, depth, 1.58)
     draw_blob(img, (160, 60), (18, 22), SKIN, rng, fg, depth, 1.5)
-    finder, lut = _learned(img, fg, depth, HandFinderOptions())
+    finder, lut = _learned(img, fg, depth, ON)
     hand = draw_blob(img, (165, 200), (8, 10), SKIN, rng, fg, depth, 1.57)
     m = finder.skin_mask(lut, colour_index(img, 5), fg, FACE, depth=depth, head_depth=1.5)
     assert m[hand].mean() > 0.8
     # the gate off (any share): the hand on the surface goes
-    finder, lut = _learned(img, fg, depth, HandFinderOptions(torso_skin_share=0.0))
+    finder, lut = _learned(img, fg, depth, replace(ON, torso_skin_share=0.0))
     m = finder.skin_mask(lut, colour_index(img, 5), fg, FACE, depth=depth, head_depth=1.5)
     assert m[hand].mean() < 0.2

@@ -82,8 +82,8 @@ def test_a_bare_arm_in_front_of_a_skin_coloured_shirt_is_kept(rng, z_arm_front):
     # the shirt's colours pass the face's skin model: only the clothing rule removes them
     assert lut[index][shirt].mean() > 0.5
 
-    # (the clothing colour rule anywhere, as before the torso's surface: tests/engine/
-    # test_clothes.py has the default)
+    # (the clothing colour rule anywhere, the default; torso_clothes: tests/engine/
+    # test_clothes.py)
     def mask(options=HandFinderOptions(clothes_front_m=0.08, torso_clothes=False)):
         return HandFinder(options).skin_mask(lut, index, fg, FACE, depth=depth,
                                              head_depth=z_head)
@@ -93,7 +93,7 @@ def test_a_bare_arm_in_front_of_a_skin_coloured_shirt_is_kept(rng, z_arm_front):
     assert m[arm].mean() > 0.6  # ...the arm in front of it kept
     m = mask(HandFinderOptions(torso_clothes=False))  # colour alone: the arm goes too
     assert m[arm].mean() < 0.2
-    m = mask(HandFinderOptions())  # the default: the arm in front of the torso stays
+    m = mask(HandFinderOptions(torso_clothes=True))  # the torso's surface: the arm stays
     assert m[arm].mean() > 0.6
     # without depth the arm is the shirt's colour and cannot be told from it
     m = HandFinder().skin_mask(lut, index, fg, FACE)

@@ -57,7 +57,7 @@ def test_skin_far_behind_the_person_or_without_depth_is_no_hand(rng):
     assert m[near].mean() > 0.8
     assert not m[far].any() and not m[gap].any()
     # the rules are options: switched off, the patches come back
-    loose = HandFinderOptions(behind_m=5.0, min_depth_share=0.0, torso_clothes=False)
+    loose = HandFinderOptions(behind_m=5.0, min_depth_share=0.0)
     m = _mask(img, fg, depth, 1.5, loose)
     assert m[far].mean() > 0.8 and m[gap].mean() > 0.8
 

@@ -514,7 +514,8 @@ class HandFinder:
         ``shoulders`` (working pixels, at the head's depth) and ``camera`` = (focal length,
         cx, cy) in working pixels, so is skin beyond ``reach_m`` (3D) of both shoulders."""
         m = skin_lut[index]
-        lut_mask = m.copy() if self.options.torso_any_colour else m
+        lut_mask = m.copy() if self.options.torso_clothes and self.options.torso_any_colour \
+            else m  # (the skin colours before the rules: the torso's gate)
         has_depth = depth is not None and head_depth is not None and depth.shape == m.shape
         if foreground is not None:
             m &= foreground

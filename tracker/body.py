@@ -231,6 +231,12 @@ class BodyOptions:
     distance_history: int = 30  # frames of silhouette distances whose median is the head's
     distance_min_samples: int = 5
     detection_history: int = 9  # face detections whose distances' median is the fallback
+    # the distance reported moves at most this share a frame (a person walks 1-2 m/s: at 2 m
+    # and 30 frames/s, 3-6 cm a frame; 0.05 allows 10 cm): whatever the estimate's inputs do
+    # (a new detection's reset, a silhouette that changes its mind), the head does not jump
+    # by a metre between frames (a new acquisition - two detections agreeing on another
+    # distance - is another person: it may; 0: off)
+    mono_max_step: float = 0.05
     # hands: this far in front of their shoulder, on the ray through the tracked hand point,
     # clamped to the arm's reach around the shoulder
     hand_forward_m: float = 0.10
@@ -259,9 +265,10 @@ class BodyOptions:
                              "(0, 1], hand_jump_m >= 0")
         if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
                 or self.distance_history < 1 or self.distance_min_samples < 1 \
-                or self.detection_history < 1:
+                or self.detection_history < 1 or not 0 <= self.mono_max_step < 1:
             raise ValueError("BodyOptions: head_silhouette_m and head_rows > 0, mono_gate >= 1, "
-                             "distance_history and distance_min_samples >= 1")
+                             "distance_history and distance_min_samples >= 1, "
+                             "mono_max_step in [0, 1)")
         if self.arm_max_growth < 1:
             raise ValueError("BodyOptions.arm_max_growth must be >= 1")
         if self.elbow_candidates < 4 or self.elbow_bone_samples < 1 \
@@ -475,6 +482,7 @@ class BodyModel:
         self._det_pending: float | None = None  # a detection off the others' distance
         self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
         self._mono_rejected = 0
+        self._mono_last: float | None = None  # the distance reported last
 
     def observe(self, depth: np.ndarray | None, foreground: np.ndarray | None,
                 scale: float = 1.0) -> None:
@@ -496,6 +504,7 @@ class BodyModel:
         self._det_pending = None
         self._mono_z.clear()
         self._mono_rejected = 0
+        self._mono_last = None
 
     def face_width_m(self) -> float:
         return float(np.median(self._face_w)) if self._face_w else self.options.face_width_m
@@ -600,6 +609,7 @@ class BodyModel:
                     self._det_z.extend((self._det_pending, z_new))
                     self._mono_z.clear()
                     self._det_pending = None
+                    self._mono_last = None  # another person: no continuity to keep
                 else:
                     self._det_pending = z_new
             z_det = (float(np.median(self._det_z)) if self._det_z
@@ -622,9 +632,13 @@ class BodyModel:
                         if self._mono_rejected >= o.distance_history:  # they moved
                             self._mono_z.clear()
                             self._mono_rejected = 0
-        if len(self._mono_z) >= o.distance_min_samples:
-            return float(np.median(self._mono_z))
-        return z_det
+        z = (float(np.median(self._mono_z)) if len(self._mono_z) >= o.distance_min_samples
+             else z_det)
+        last = self._mono_last
+        if last is not None and o.mono_max_step > 0:
+            z = min(max(z, last * (1 - o.mono_max_step)), last * (1 + o.mono_max_step))
+        self._mono_last = z
+        return z
 
     def _head_breadth_px(self, images: BodyImages, uv, expect_px: float) -> float | None:
         """The head's breadth (full-resolution px) in the foreground: the median, over the
@@ -974,6 +988,7 @@ class BodyModel:
                     out[name] = (part.uv, xyz, part.confidence)
             self._last_elbow = {s: None for s in SIDES}
             self._hand_z = {s: None for s in SIDES}
+            self._mono_last = None  # no head: no continuity to keep
             return out
         mono = head.depth is None
         if mono:

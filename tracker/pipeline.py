@@ -330,6 +330,10 @@ class Tracker:
         self._recover_left = 0
         self._last_head: tuple[float, float, float, float] | None = None  # work px box
         self._last_head_depth: float | None = None
+        # the face width (full px) of the latest detection the head box was started or
+        # re-centred from: the body model's one-camera distance (the reference box, ref_half,
+        # is no measurement once rescaled: its scale is shared with the particles')
+        self._face_px: float | None = None
         self._last_hand: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._merge = {h: 0 for h in HANDS}
         self._notip = {h: 0 for h in HANDS}
@@ -928,6 +932,7 @@ class Tracker:
         centre, half = (cx, cy), (hw, hh)
         if not self.head.init(bins, centre, half, depth_w):
             return
+        self._face_px = 2 * hw / self.scale / self.options.head_box_w  # the body's face_px
         self.skin = SkinModel.from_face(col, det.box, self.options.skin)
         self._skin_lut = (None if self.skin is None
                           else self.skin.lut(self.options.histogram.lut_bits))
@@ -991,6 +996,7 @@ class Tracker:
             return
         c = cands[j]
         self.head.adjust(c[:2], c[2:], hb.recheck_gain, hb.recheck_deadband * b[2])
+        self._face_px = 2 * c[2] * inv / o.head_box_w  # the body's face_px
 
     def _face_box(self):
         """The face box (working pixels) implied by the tracked head box."""
@@ -1349,7 +1355,7 @@ class Tracker:
                                            float(np.clip(g[4], 0, 1)) * o.hold_confidence,
                                            width_px=g[3] * inv)
         res = self.body.process(head, parts["left_hand"], parts["right_hand"],
-                                face_px=2 * hs.ref_half[0] * inv / o.head_box_w)  # Haar's
+                                face_px=self._face_px)  # the latest detection's face
         for name, r in res.items():
             if r is None:
                 continue

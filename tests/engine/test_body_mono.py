@@ -125,6 +125,35 @@ def test_mono_distance_follows_the_person_and_resets_on_a_new_acquisition():
     assert out["head"][1][2] == pytest.approx(3.0, rel=0.02)
 
 
+def test_mono_distance_does_not_jump_when_the_silhouette_changes_for_good():
+    """The head's silhouette reads 30 % narrower from one frame on and stays so (a hair
+    band, a hood, a mask that changed): once the jump gate gives in, the distance moves to
+    the new reading step by step (``mono_max_step`` a frame), never by half a metre at
+    once; with the step limit off it does jump (so the bound is what this tests)."""
+    cal = _cal()
+    z = 2.0
+    det = cal.fx * 0.155 / (z - 0.09)
+
+    def run(o):
+        bm = BodyModel(cal, o)
+        zs = []
+        for i in range(120):
+            breadth = o.head_silhouette_m * (1.0 if i < 20 else 0.7)
+            out = bm.process(_head(cal, z), None, None, face_px=det,
+                             images=BodyImages(None, _mask(cal, z, breadth), K))
+            zs.append(out["head"][1][2])
+        return np.array(zs)
+
+    o = BodyOptions()
+    zs = run(o)
+    assert abs(zs[19] - z) <= 0.05 * z
+    steps = np.abs(np.diff(zs)) / zs[:-1]
+    assert steps.max() <= o.mono_max_step + 1e-9
+    assert zs[-1] > 2.5  # it does follow a change that persists
+    free = run(BodyOptions(mono_max_step=0.0))
+    assert (np.abs(np.diff(free)) / free[:-1]).max() > 2 * o.mono_max_step
+
+
 def test_mono_hands_within_the_arms_reach():
     """Wherever a hand is seen, its 3D point lies within the arm's reach of its shoulder;
     a hand over the chest is in front of the trunk; the elbow keeps both bone lengths."""

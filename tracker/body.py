@@ -117,10 +117,13 @@ class BodyOptions:
     torso_drop_h: float = 0.261  # head centre -> torso point (mid-trunk, halfway shoulder-hip)
     torso_behind_m: float = 0.11  # torso point behind the chest's surface (half a chest depth)
     shoulder_behind_m: float = 0.05  # shoulder joint behind the shoulder's front surface
-    # upper arm: Winter's 0.186 H (shoulder to elbow); forearm (elbow to the hand's centre,
-    # where the tracker's hand point is) in the paper's ratio to it, 1.9 / 2.2 head heights
+    # upper arm: Winter's 0.186 H (shoulder to elbow); forearm to the hand's point, the
+    # palm's centre (tracker.hands' palm_centre): Winter's elbow-wrist 0.146 H plus half the
+    # palm (the hand 0.108 H, the palm about 0.6 of it: 0.032 H) = 0.178 H. The paper's
+    # ratio (1.9 / 2.2 head heights: 0.161 H) measured worse (session 6, recorded tracker
+    # inputs, 14 RGB-D/stereo rows: median elbow error 7.96 -> 7.57 cm, mean 19.5 -> 18.6 px)
     upper_arm_h: float = 0.186
-    forearm_h: float = 0.161
+    forearm_h: float = 0.178
     arm_learning: bool = True
     trunk_follows_arms: bool = False  # the learned size scales the trunk too (measured: mixed)
     arm_history: int = 300
@@ -193,6 +196,10 @@ class BodyOptions:
     elbow_prior_weight: float = 0.15  # the prior's share of a candidate's score
     elbow_smooth_weight: float = 0.15  # nearness to the last elbow's share
     elbow_min_contrast: float = 0.08  # the image decides only if the best beats the worst by this
+    # smoothing over frames on the bone-length circle (:meth:`BodyModel._elbow_filter`): the
+    # share of the last elbow, and the change taken at once (the other solution; 0: off)
+    elbow_filter: float = 0.0
+    elbow_filter_jump_m: float = 0.12
     # --- the hands' depth from the working depth image (stereo's is noisy and its hand
     # regions take in the forearm and the wall behind): the person's pixels in a box of
     # hand_box_m around the hand point, within hand_gate_m of the tracker's depth, outliers
@@ -965,6 +972,39 @@ class BodyModel:
         i = self._pick(side, cand, image, prior, scale)
         return fallback if i is None else cand[i]
 
+    def _ray_on_sphere(self, uv, centre: np.ndarray, radius: float,
+                       prefer: float) -> float | None:
+        """The depth of the point of the ray through ``uv`` at ``radius`` from ``centre``
+        nearest the depth ``prefer`` (None when the ray misses that sphere)."""
+        d = np.array([(uv[0] - self._cx) / self._fx, (uv[1] - self._cy) / self._fy, 1.0])
+        dd, dc = float(d @ d), float(d @ centre)
+        disc = dc * dc - dd * (float(centre @ centre) - radius * radius)
+        if disc < 0:
+            return None
+        r = disc ** 0.5
+        ts = [t for t in ((dc - r) / dd, (dc + r) / dd) if t > 1e-3]
+        return min(ts, key=lambda t: abs(t - prefer)) if ts else None
+
+    def _elbow_filter(self, side: str, el: np.ndarray, sh: np.ndarray, hand: np.ndarray,
+                      upper: float, fore: float, free: bool) -> np.ndarray:
+        """Smoothing over frames that keeps the bones' lengths: the new elbow moved
+        ``elbow_filter`` of the way back towards the last one, then put on this frame's
+        solutions again (the nearest point of the bone-length circle; of the upper arm's
+        sphere when the hand is not trusted, ``free``). A change beyond ``elbow_filter_jump_m``
+        (the other solution, a new arm) is taken as it is."""
+        o = self.options
+        last = self._last_elbow[side]
+        a = o.elbow_filter
+        if a <= 0 or last is None or _norm3(el - last) > o.elbow_filter_jump_m:
+            return el
+        m = (1 - a) * el + a * last
+        if free or _norm3(hand - sh) > o.out_of_reach * (upper + fore):
+            d = m - sh
+            n = _norm3(d)
+            return el if n < 1e-9 else sh + upper * d / n
+        c, r, e1, _, straight = elbow_circle(sh, hand, upper, fore, m - sh)
+        return straight if straight is not None else c + r * e1
+
     # ------------------------------------------------------------------ per frame
     def process(self, head: PartObservation | None, left: PartObservation | None,
                 right: PartObservation | None, images: BodyImages | None = None,
@@ -1113,16 +1153,26 @@ class BodyModel:
             pref = np.array([sign * o.elbow_prior[0], o.elbow_prior[1], o.elbow_prior[2]])
             plans[side] = (self._elbow_plan(sh, hand, upper, fore, pref, images,
                                             trusted=not clamped),
-                           0.5 * min(hc, base_c / 0.6))
+                           0.5 * min(hc, base_c / 0.6), sh, hand, clamped)
         # the elbows: both arms' candidates scored against the image in one pass
         trunk = (None if z_chest is None else
                  (float(torso[0]), o.chest_half_width_h * H, float(z_chest)))
-        scored = [s for s, (p, _) in plans.items() if not isinstance(p, np.ndarray)]
+        scored = [s for s, (p, *_) in plans.items() if not isinstance(p, np.ndarray)]
         images_of = dict(zip(scored, self._image_supports(
             [plans[s][0][1] for s in scored], images, trunk))) if scored else {}
-        for side, (plan, conf) in plans.items():
+        for side, (plan, conf, sh, hand, clamped) in plans.items():
             el = plan if side not in images_of else self._elbow_finish(side, plan,
                                                                         images_of[side])
+            el = self._elbow_filter(side, el, sh, hand, upper, fore, clamped)
+            if clamped:
+                # the hand's depth was a guess (its ray within the reach): the hand goes where
+                # its ray meets the forearm's sphere round the elbow found, nearest the guess,
+                # so that both bones keep their lengths here too (a ray that misses it is a
+                # wrong hand's: the elbow stays where the image put the upper arm)
+                uv, _, hc = out[f"{side}_hand"]
+                z = self._ray_on_sphere(uv, el, fore, float(hand[2]))
+                if z is not None:
+                    out[f"{side}_hand"] = (uv, self._point(uv, z), hc)
             self._last_elbow[side] = el
             out[f"{side}_elbow"] = (None, el, conf)
         names = [k for k, v in out.items() if v is not None and v[0] is None]

@@ -69,14 +69,14 @@ def results(shared_data):
         bm = BodyModel(cal, opt)
         head, lh, rh = _parts(cal, depth, opt)
         res = bm.process(head, lh, rh, images=BodyImages(depth, np.isfinite(depth), 1.0))
-        out.append((name, depth, res, bm.arm_lengths()))
+        out.append((name, depth, res, bm.arm_lengths(), (lh, rh)))
     return cal, opt, out
 
 
 def test_shoulders_below_the_head_level_and_on_the_person(results):
     cal, opt, out = results
     shoulders_on = 0
-    for name, depth, res, _ in out:
+    for name, depth, res, *_ in out:
         hd = np.asarray(res["head"][1])
         ls, rs = np.asarray(res["left_shoulder"][1]), np.asarray(res["right_shoulder"][1])
         assert ls[1] > hd[1] + 0.1 and rs[1] > hd[1] + 0.1, name  # y down
@@ -100,14 +100,20 @@ def test_shoulders_below_the_head_level_and_on_the_person(results):
 def test_elbows_on_the_person_and_bone_lengths_kept(results):
     cal, opt, out = results
     on_surface = total = 0
-    for name, depth, res, (up, fo) in out:
-        for side in ("left", "right"):
+    for name, depth, res, (up, fo), parts in out:
+        for side, part in zip(("left", "right"), parts):
             if res[f"{side}_elbow"] is None:
                 continue
             e = np.asarray(res[f"{side}_elbow"][1])
             s, h = np.asarray(res[f"{side}_shoulder"][1]), np.asarray(res[f"{side}_hand"][1])
             dist = np.linalg.norm(h - s)
-            if dist < up + fo:  # a bent arm: both lengths exactly
+            # a hand whose depth the model refused (beyond the reach: put on its ray, with a
+            # lower confidence) is a wrong hand when its ray misses the forearm's sphere round
+            # the elbow the image gave: the upper arm is kept, the forearm cannot be
+            refused = res[f"{side}_hand"][2] < part.confidence - 1e-9
+            if refused:
+                assert np.linalg.norm(e - s) == pytest.approx(up, abs=1e-6), name
+            elif dist < up + fo:  # a bent arm: both lengths exactly
                 assert np.linalg.norm(e - s) == pytest.approx(up, abs=1e-6), name
                 assert np.linalg.norm(e - h) == pytest.approx(fo, abs=1e-6), name
             (u, v), = cal.project(e[None])

@@ -196,10 +196,6 @@ class BodyOptions:
     elbow_prior_weight: float = 0.15  # the prior's share of a candidate's score
     elbow_smooth_weight: float = 0.15  # nearness to the last elbow's share
     elbow_min_contrast: float = 0.08  # the image decides only if the best beats the worst by this
-    # smoothing over frames on the bone-length circle (:meth:`BodyModel._elbow_filter`): the
-    # share of the last elbow, and the change taken at once (the other solution; 0: off)
-    elbow_filter: float = 0.0
-    elbow_filter_jump_m: float = 0.12
     # --- the hands' depth from the working depth image (stereo's is noisy and its hand
     # regions take in the forearm and the wall behind): the person's pixels in a box of
     # hand_box_m around the hand point, within hand_gate_m of the tracker's depth, outliers
@@ -985,26 +981,6 @@ class BodyModel:
         ts = [t for t in ((dc - r) / dd, (dc + r) / dd) if t > 1e-3]
         return min(ts, key=lambda t: abs(t - prefer)) if ts else None
 
-    def _elbow_filter(self, side: str, el: np.ndarray, sh: np.ndarray, hand: np.ndarray,
-                      upper: float, fore: float, free: bool) -> np.ndarray:
-        """Smoothing over frames that keeps the bones' lengths: the new elbow moved
-        ``elbow_filter`` of the way back towards the last one, then put on this frame's
-        solutions again (the nearest point of the bone-length circle; of the upper arm's
-        sphere when the hand is not trusted, ``free``). A change beyond ``elbow_filter_jump_m``
-        (the other solution, a new arm) is taken as it is."""
-        o = self.options
-        last = self._last_elbow[side]
-        a = o.elbow_filter
-        if a <= 0 or last is None or _norm3(el - last) > o.elbow_filter_jump_m:
-            return el
-        m = (1 - a) * el + a * last
-        if free or _norm3(hand - sh) > o.out_of_reach * (upper + fore):
-            d = m - sh
-            n = _norm3(d)
-            return el if n < 1e-9 else sh + upper * d / n
-        c, r, e1, _, straight = elbow_circle(sh, hand, upper, fore, m - sh)
-        return straight if straight is not None else c + r * e1
-
     # ------------------------------------------------------------------ per frame
     def process(self, head: PartObservation | None, left: PartObservation | None,
                 right: PartObservation | None, images: BodyImages | None = None,
@@ -1163,7 +1139,6 @@ class BodyModel:
         for side, (plan, conf, sh, hand, clamped) in plans.items():
             el = plan if side not in images_of else self._elbow_finish(side, plan,
                                                                         images_of[side])
-            el = self._elbow_filter(side, el, sh, hand, upper, fore, clamped)
             if clamped:
                 # the hand's depth was a guess (its ray within the reach): the hand goes where
                 # its ray meets the forearm's sphere round the elbow found, nearest the guess,

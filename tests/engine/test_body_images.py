@@ -363,3 +363,24 @@ def test_shoulder_line_option(bent_out):
     _, on = _run(replace(opt, shoulder_silhouette=True), J, images)
     for sh in ("left_shoulder", "right_shoulder"):
         assert abs(on[sh][1] - J[sh][1]) < 0.05, sh
+
+
+def test_refused_hand_depth_goes_on_its_ray_at_the_forearm(bent_out):
+    """The left hand is seen in the right place but its depth is the wall's, 1.2 m behind
+    (beyond the arm's reach): the elbow comes from the image (the upper arm's sphere) and
+    the hand goes where its ray meets the forearm's sphere round that elbow, near the real
+    hand; both bones keep their lengths."""
+    opt, J, (up, fo), images = bent_out
+    cal = _cal()
+    head, lh, rh = _observe(cal, J, opt, images[0])
+    walled = PartObservation(lh.uv, lh.depth + 1.2, 1.0)
+    out = BodyModel(cal, opt).process(head, walled, rh, images=BodyImages(*images, 1.0))
+    e, s, h = (np.asarray(out[f"left_{k}"][1]) for k in ("elbow", "shoulder", "hand"))
+    assert np.linalg.norm(e - s) == pytest.approx(up, abs=1e-6)
+    assert np.linalg.norm(e - h) == pytest.approx(fo, abs=1e-6)
+    assert np.linalg.norm(e - J["left_elbow"]) < 0.08
+    assert np.linalg.norm(h - J["left_hand"]) < 0.08
+    assert out["left_hand"][2] < 1.0  # a guessed depth: a lower confidence
+    (u, v), = cal.project(h[None])
+    assert np.hypot(u - lh.uv[0], v - lh.uv[1]) < 1e-6  # on the hand's own ray
+

@@ -486,6 +486,7 @@ class BodyModel:
         self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
         self._mono_rejected = 0
         self._mono_last: float | None = None  # the distance reported last
+        self._mono_ratio: float | None = None  # silhouette distance / detections' distance
 
     def observe(self, depth: np.ndarray | None, foreground: np.ndarray | None,
                 scale: float = 1.0) -> None:
@@ -508,6 +509,7 @@ class BodyModel:
         self._mono_z.clear()
         self._mono_rejected = 0
         self._mono_last = None
+        self._mono_ratio = None
 
     def face_width_m(self) -> float:
         return float(np.median(self._face_w)) if self._face_w else self.options.face_width_m
@@ -613,6 +615,7 @@ class BodyModel:
                     self._mono_z.clear()
                     self._det_pending = None
                     self._mono_last = None  # another person: no continuity to keep
+                    self._mono_ratio = None
                 else:
                     self._det_pending = z_new
             z_det = (float(np.median(self._det_z)) if self._det_z
@@ -630,11 +633,19 @@ class BodyModel:
                     if now is None or abs(z - now) <= o.mono_jump * now:
                         self._mono_z.append(z)
                         self._mono_rejected = 0
+                        if now is not None:
+                            self._mono_ratio = now / z_det
                     else:
                         self._mono_rejected += 1
-                        if self._mono_rejected >= o.distance_history:  # they moved
-                            self._mono_z.clear()
+                        ratio = self._mono_ratio
+                        if self._mono_rejected >= o.distance_history:
                             self._mono_rejected = 0
+                            # they moved - if the face detections moved with the silhouette
+                            # (its distance keeps its ratio to theirs: that ratio is the
+                            # person's, face and head sizes differ from the assumed); a
+                            # silhouette that widened alone is hands or arms at the head
+                            if ratio is None or abs(z / z_det - ratio) <= o.mono_jump * ratio:
+                                self._mono_z.clear()
         z = (float(np.median(self._mono_z)) if len(self._mono_z) >= o.distance_min_samples
              else z_det)
         last = self._mono_last

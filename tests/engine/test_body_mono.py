@@ -125,33 +125,41 @@ def test_mono_distance_follows_the_person_and_resets_on_a_new_acquisition():
     assert out["head"][1][2] == pytest.approx(3.0, rel=0.02)
 
 
-def test_mono_distance_does_not_jump_when_the_silhouette_changes_for_good():
-    """The head's silhouette reads 30 % narrower from one frame on and stays so (a hair
-    band, a hood, a mask that changed): once the jump gate gives in, the distance moves to
-    the new reading step by step (``mono_max_step`` a frame), never by half a metre at
-    once; with the step limit off it does jump (so the bound is what this tests)."""
+def _distances(o, breadths, z=2.0, det=None):
     cal = _cal()
-    z = 2.0
-    det = cal.fx * 0.155 / (z - 0.09)
+    det = cal.fx * 0.155 / (z - 0.09) if det is None else det
+    bm = BodyModel(cal, o)
+    zs = []
+    for b in breadths:
+        out = bm.process(_head(cal, z), None, None, face_px=det,
+                         images=BodyImages(None, _mask(cal, z, b), K))
+        zs.append(out["head"][1][2])
+    return np.array(zs)
 
-    def run(o):
-        bm = BodyModel(cal, o)
-        zs = []
-        for i in range(120):
-            breadth = o.head_silhouette_m * (1.0 if i < 20 else 0.7)
-            out = bm.process(_head(cal, z), None, None, face_px=det,
-                             images=BodyImages(None, _mask(cal, z, breadth), K))
-            zs.append(out["head"][1][2])
-        return np.array(zs)
 
+def test_mono_distance_moves_at_most_a_step_a_frame():
+    """The silhouette reads 15 % narrower from frame 20 on (within the jump gate, so every
+    frame is taken): the median of the last 30 flips once the new readings are the majority,
+    by 17 % in one frame; the distance reported gets there in steps of at most
+    ``mono_max_step``. With the limit off it jumps (so the bound is what this tests)."""
     o = BodyOptions()
-    zs = run(o)
-    assert abs(zs[19] - z) <= 0.05 * z
-    steps = np.abs(np.diff(zs)) / zs[:-1]
-    assert steps.max() <= o.mono_max_step + 1e-9
-    assert zs[-1] > 2.5  # it does follow a change that persists
-    free = run(BodyOptions(mono_max_step=0.0))
-    assert (np.abs(np.diff(free)) / free[:-1]).max() > 2 * o.mono_max_step
+    b = [o.head_silhouette_m * (1.0 if i < 20 else 0.85) for i in range(90)]
+    zs = _distances(o, b)
+    assert abs(zs[19] - 2.0) <= 0.05 * 2.0
+    assert (np.abs(np.diff(zs)) / zs[:-1]).max() <= o.mono_max_step + 1e-9
+    assert zs[-1] == pytest.approx(2.0 / 0.85, rel=0.03)
+    free = _distances(BodyOptions(mono_max_step=0.0), b)
+    assert (np.abs(np.diff(free)) / free[:-1]).max() > 1.5 * o.mono_max_step
+
+
+def test_mono_silhouette_widening_alone_is_not_a_move():
+    """The head's rows read 35 % wider for 80 frames (crossed hands held at the face: mono
+    `cross` seed 7 read 64 -> 124 px for 80 frames) while the face detections stay: not the
+    person stepping nearer, whatever its length; the distance stays."""
+    o = BodyOptions()
+    b = [o.head_silhouette_m * (1.35 if 20 <= i < 100 else 1.0) for i in range(120)]
+    zs = _distances(o, b)
+    assert np.abs(zs - 2.0).max() <= 0.05 * 2.0
 
 
 def test_mono_hands_within_the_arms_reach():

@@ -117,10 +117,13 @@ class BodyOptions:
     torso_drop_h: float = 0.261  # head centre -> torso point (mid-trunk, halfway shoulder-hip)
     torso_behind_m: float = 0.11  # torso point behind the chest's surface (half a chest depth)
     shoulder_behind_m: float = 0.05  # shoulder joint behind the shoulder's front surface
-    # upper arm: Winter's 0.186 H (shoulder to elbow); forearm (elbow to the hand's centre,
-    # where the tracker's hand point is) in the paper's ratio to it, 1.9 / 2.2 head heights
+    # upper arm: Winter's 0.186 H (shoulder to elbow); forearm to the hand's point, the
+    # palm's centre (tracker.hands' palm_centre): Winter's elbow-wrist 0.146 H plus half the
+    # palm (the hand 0.108 H, the palm about 0.6 of it: 0.032 H) = 0.178 H. The paper's
+    # ratio (1.9 / 2.2 head heights: 0.161 H) measured worse (session 6, recorded tracker
+    # inputs, 14 RGB-D/stereo rows: median elbow error 7.96 -> 7.57 cm, mean 19.5 -> 18.6 px)
     upper_arm_h: float = 0.186
-    forearm_h: float = 0.161
+    forearm_h: float = 0.178
     arm_learning: bool = True
     trunk_follows_arms: bool = False  # the learned size scales the trunk too (measured: mixed)
     arm_history: int = 300
@@ -231,6 +234,12 @@ class BodyOptions:
     distance_history: int = 30  # frames of silhouette distances whose median is the head's
     distance_min_samples: int = 5
     detection_history: int = 9  # face detections whose distances' median is the fallback
+    # the distance reported moves at most this share a frame (a person walks 1-2 m/s: at 2 m
+    # and 30 frames/s, 3-6 cm a frame; 0.05 allows 10 cm): whatever the estimate's inputs do
+    # (a new detection's reset, a silhouette that changes its mind), the head does not jump
+    # by a metre between frames (a new acquisition - two detections agreeing on another
+    # distance - is another person: it may; 0: off)
+    mono_max_step: float = 0.05
     # hands: this far in front of their shoulder, on the ray through the tracked hand point,
     # clamped to the arm's reach around the shoulder
     hand_forward_m: float = 0.10
@@ -259,9 +268,10 @@ class BodyOptions:
                              "(0, 1], hand_jump_m >= 0")
         if self.head_silhouette_m <= 0 or self.mono_gate < 1 or self.head_rows <= 0 \
                 or self.distance_history < 1 or self.distance_min_samples < 1 \
-                or self.detection_history < 1:
+                or self.detection_history < 1 or not 0 <= self.mono_max_step < 1:
             raise ValueError("BodyOptions: head_silhouette_m and head_rows > 0, mono_gate >= 1, "
-                             "distance_history and distance_min_samples >= 1")
+                             "distance_history and distance_min_samples >= 1, "
+                             "mono_max_step in [0, 1)")
         if self.arm_max_growth < 1:
             raise ValueError("BodyOptions.arm_max_growth must be >= 1")
         if self.elbow_candidates < 4 or self.elbow_bone_samples < 1 \
@@ -475,6 +485,8 @@ class BodyModel:
         self._det_pending: float | None = None  # a detection off the others' distance
         self._mono_z: deque[float] = deque(maxlen=self.options.distance_history)
         self._mono_rejected = 0
+        self._mono_last: float | None = None  # the distance reported last
+        self._mono_ratio: float | None = None  # silhouette distance / detections' distance
 
     def observe(self, depth: np.ndarray | None, foreground: np.ndarray | None,
                 scale: float = 1.0) -> None:
@@ -496,6 +508,8 @@ class BodyModel:
         self._det_pending = None
         self._mono_z.clear()
         self._mono_rejected = 0
+        self._mono_last = None
+        self._mono_ratio = None
 
     def face_width_m(self) -> float:
         return float(np.median(self._face_w)) if self._face_w else self.options.face_width_m
@@ -600,6 +614,8 @@ class BodyModel:
                     self._det_z.extend((self._det_pending, z_new))
                     self._mono_z.clear()
                     self._det_pending = None
+                    self._mono_last = None  # another person: no continuity to keep
+                    self._mono_ratio = None
                 else:
                     self._det_pending = z_new
             z_det = (float(np.median(self._det_z)) if self._det_z
@@ -617,14 +633,26 @@ class BodyModel:
                     if now is None or abs(z - now) <= o.mono_jump * now:
                         self._mono_z.append(z)
                         self._mono_rejected = 0
+                        if now is not None:
+                            self._mono_ratio = now / z_det
                     else:
                         self._mono_rejected += 1
-                        if self._mono_rejected >= o.distance_history:  # they moved
-                            self._mono_z.clear()
+                        ratio = self._mono_ratio
+                        if self._mono_rejected >= o.distance_history:
                             self._mono_rejected = 0
-        if len(self._mono_z) >= o.distance_min_samples:
-            return float(np.median(self._mono_z))
-        return z_det
+                            # they moved - if the face detections moved with the silhouette
+                            # (its distance keeps its ratio to theirs: that ratio is the
+                            # person's, face and head sizes differ from the assumed); a
+                            # silhouette that widened alone is hands or arms at the head
+                            if ratio is None or abs(z / z_det - ratio) <= o.mono_jump * ratio:
+                                self._mono_z.clear()
+        z = (float(np.median(self._mono_z)) if len(self._mono_z) >= o.distance_min_samples
+             else z_det)
+        last = self._mono_last
+        if last is not None and o.mono_max_step > 0:
+            z = min(max(z, last * (1 - o.mono_max_step)), last * (1 + o.mono_max_step))
+        self._mono_last = z
+        return z
 
     def _head_breadth_px(self, images: BodyImages, uv, expect_px: float) -> float | None:
         """The head's breadth (full-resolution px) in the foreground: the median, over the
@@ -951,6 +979,19 @@ class BodyModel:
         i = self._pick(side, cand, image, prior, scale)
         return fallback if i is None else cand[i]
 
+    def _ray_on_sphere(self, uv, centre: np.ndarray, radius: float,
+                       prefer: float) -> float | None:
+        """The depth of the point of the ray through ``uv`` at ``radius`` from ``centre``
+        nearest the depth ``prefer`` (None when the ray misses that sphere)."""
+        d = np.array([(uv[0] - self._cx) / self._fx, (uv[1] - self._cy) / self._fy, 1.0])
+        dd, dc = float(d @ d), float(d @ centre)
+        disc = dc * dc - dd * (float(centre @ centre) - radius * radius)
+        if disc < 0:
+            return None
+        r = disc ** 0.5
+        ts = [t for t in ((dc - r) / dd, (dc + r) / dd) if t > 1e-3]
+        return min(ts, key=lambda t: abs(t - prefer)) if ts else None
+
     # ------------------------------------------------------------------ per frame
     def process(self, head: PartObservation | None, left: PartObservation | None,
                 right: PartObservation | None, images: BodyImages | None = None,
@@ -974,6 +1015,7 @@ class BodyModel:
                     out[name] = (part.uv, xyz, part.confidence)
             self._last_elbow = {s: None for s in SIDES}
             self._hand_z = {s: None for s in SIDES}
+            self._mono_last = None  # no head: no continuity to keep
             return out
         mono = head.depth is None
         if mono:
@@ -1098,16 +1140,25 @@ class BodyModel:
             pref = np.array([sign * o.elbow_prior[0], o.elbow_prior[1], o.elbow_prior[2]])
             plans[side] = (self._elbow_plan(sh, hand, upper, fore, pref, images,
                                             trusted=not clamped),
-                           0.5 * min(hc, base_c / 0.6))
+                           0.5 * min(hc, base_c / 0.6), sh, hand, clamped)
         # the elbows: both arms' candidates scored against the image in one pass
         trunk = (None if z_chest is None else
                  (float(torso[0]), o.chest_half_width_h * H, float(z_chest)))
-        scored = [s for s, (p, _) in plans.items() if not isinstance(p, np.ndarray)]
+        scored = [s for s, (p, *_) in plans.items() if not isinstance(p, np.ndarray)]
         images_of = dict(zip(scored, self._image_supports(
             [plans[s][0][1] for s in scored], images, trunk))) if scored else {}
-        for side, (plan, conf) in plans.items():
+        for side, (plan, conf, sh, hand, clamped) in plans.items():
             el = plan if side not in images_of else self._elbow_finish(side, plan,
                                                                         images_of[side])
+            if clamped:
+                # the hand's depth was a guess (its ray within the reach): the hand goes where
+                # its ray meets the forearm's sphere round the elbow found, nearest the guess,
+                # so that both bones keep their lengths here too (a ray that misses it is a
+                # wrong hand's: the elbow stays where the image put the upper arm)
+                uv, _, hc = out[f"{side}_hand"]
+                z = self._ray_on_sphere(uv, el, fore, float(hand[2]))
+                if z is not None:
+                    out[f"{side}_hand"] = (uv, self._point(uv, z), hc)
             self._last_elbow[side] = el
             out[f"{side}_elbow"] = (None, el, conf)
         names = [k for k, v in out.items() if v is not None and v[0] is None]

@@ -227,5 +227,11 @@ def test_a_face_box_on_the_neck_and_chest_does_not_start_the_head():
                 and abs(h.uv[1] - (y + hh / 2)) < max(w, hh) / 2
         return hits / max(scored, 1)
 
-    assert on_head(TrackerOptions()) >= 0.95
-    assert on_head(replace(TrackerOptions(), face_top_margin=1.0)) <= 0.05  # the old margin
+    o = TrackerOptions()
+    assert on_head(o) >= 0.95
+    # the old margin, and the head's top check off (HeadBoxOptions.top_check_every: the box
+    # on the chest has the person running on above it), tracks the chest
+    no_top = replace(o, head_box=replace(o.head_box, top_check_every=0))
+    assert on_head(replace(no_top, face_top_margin=1.0)) <= 0.05
+    # ...and the top check alone moves such a head up to the face
+    assert on_head(replace(o, face_top_margin=1.0)) >= 0.95

@@ -111,8 +111,14 @@ def test_a_head_started_on_the_chest_moves_to_the_face_above(walk_in):
     on = _run(walk_in, HeadBoxOptions().top_check_every)
     start = int(np.argmax(np.isfinite(on)))  # the first frame with a head
     assert start == int(np.argmax(np.isfinite(off))) and len(on) - start > 40
-    late = slice(start + 3 * HeadBoxOptions().top_check_every, None)
+    every = HeadBoxOptions().top_check_every
     # without the check the head stays on the chest: more than a head width off
-    assert np.all(off[late] > 1.0)
-    # with it, within three checks the head is on the head: within a quarter head width
-    assert np.all(on[late] < 0.25)
+    assert np.all(off[start + 3 * every:] > 1.0)
+    # with it, the head is on the head (within a quarter head width) within ten checks and
+    # stays there. Not sooner: the person walks in turned sideways and is started on a
+    # profile face (TrackerOptions.profile_after_rejected); the check's Haar search above
+    # the box finds the face only once they face the camera (frontal or profile cascade
+    # alike), 28 frames after the start here
+    late = start + 10 * every
+    assert len(on) - late > 20
+    assert np.all(on[late:] < 0.25)

@@ -147,8 +147,12 @@ class HandFinderOptions:
     # split_depth_m (an arm crossing in front of the other stands out by about its own
     # thickness, 6-10 cm; a hand's own relief is 2-3 cm): each forearm is then its own piece
     # and its hand the piece's far end from its shoulder (hands raised crossed at the face:
-    # the hand behind the other's forearm was no end of the joint region; 0: off)
-    split_depth_m: float = 0.05
+    # the hand behind the other's forearm was no end of the joint region; 0: off). Off by
+    # default since session 7: measured at 5 cm over all ten scenarios x seeds 7/11/0 (RGB-D,
+    # opencv-python-headless 4.14), it changed only `skin` seed 7 (70.0/99.6 -> 62.6/78.3 %:
+    # a skin-coloured shirt is one region with both hands, and its cut pieces got hand points)
+    # and `leave` seed 11's right hand (79.1 -> 81.3); `cross` unchanged on all three seeds
+    split_depth_m: float = 0.0
     split_kinds: tuple[str, ...] = ("rgbd",)  # stereo's depth steps are smeared and false
     # both hand trackers this many frames on one hand (within the tracker's merge_distance):
     # the weaker is looked for again (Tracker._split_pair; 0: off)

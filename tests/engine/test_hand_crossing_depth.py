@@ -69,7 +69,7 @@ def test_depth_pieces_part_an_arm_seen_behind_the_other():
 
 def test_hand_behind_the_other_forearm_gets_its_own_hand_point_with_depth():
     m, z, sh, lh, rh = _raised_crossed()
-    f = HandFinder()
+    f = HandFinder(HandFinderOptions(split_depth_m=0.05))  # off by default (measured)
     preds = [(lh[0] + 2.0, lh[1] + 2.0), (150.0, 112.0)]  # the right one lags on its forearm
     plain = f.tips(m, HALF, sh, preds)
     assert min(math.dist(t, rh) for t in plain) > HALF  # the joint region: no point there
@@ -188,7 +188,7 @@ def test_crossed_for_real_with_one_forearm_to_see_is_not_renamed():
 def test_new_identity_options_are_validated():
     o = HandFinderOptions()
     assert (o.split_depth_m, o.split_kinds, o.pair_merge_frames, o.cross_one_sided_frames) \
-        == (0.05, ("rgbd",), 12, 6)
+        == (0.0, ("rgbd",), 12, 6)
     for bad in (dict(split_depth_m=-0.01), dict(pair_merge_frames=-1),
                 dict(cross_one_sided_frames=-1), dict(split_kinds=("kinect",))):
         with pytest.raises(ValueError):

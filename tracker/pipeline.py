@@ -165,6 +165,16 @@ class TrackerOptions:
     #: a held hand (hold_frames) is reported only while this share of its box is foreground
     #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)
     hold_min_foreground: float = 0.2
+    #: a tracked hand whose box's skin is the learned background's colour on less than this
+    #: share of its pixels counts as off every hand point (notip_frames: then lost): a
+    #: skin-coloured wall that stereo's smeared mask holds beside the body (0: off). A hand
+    #: come in front of the background reads 0.9-1.0, the studio's pink wall beside the
+    #: head 0.3-0.5 (stereo fast seed 0). Measured over the ten scenarios x seeds 7/11/0
+    #: (L/R %): stereo fast seed 0 27.5/19.2 -> 44.1/59.8, sign seed 0 left 20.0 -> 31.5,
+    #: lights seed 0 right 46.4 -> 51.4, leave seed 11 right 81.6 -> 83.0, no row worse;
+    #: RGB-D and one camera unchanged. At 0.8: stereo sign seed 7 -20 and leave seed 7 -16
+    #: points; hand_min_changed raised with it to 0.6 or 0.45: leave seed 7 -17 / -21
+    track_min_changed: float = 0.6
 
     def __post_init__(self) -> None:
         if self.work_width < 64:
@@ -182,6 +192,10 @@ class TrackerOptions:
             raise ConfigError("tracker options: face_min_contrast must be >= 0")
         if not self.face_top_margin > 0 or not self.head_top_margin > 0:
             raise ConfigError("tracker options: face_top_margin and head_top_margin must be > 0")
+        if not (0 <= self.hand_min_changed <= 1 and 0 <= self.track_min_changed <= 1
+                and 0 <= self.hold_min_foreground <= 1):
+            raise ConfigError("tracker options: hand_min_changed, track_min_changed and "
+                              "hold_min_foreground lie in [0, 1]")
 
     @staticmethod
     def paper() -> "TrackerOptions":
@@ -199,6 +213,7 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
+            track_min_changed=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0),
             body=BodyOptions.paper(), name="paper")
 
@@ -1189,6 +1204,9 @@ class Tracker:
                 on_face = self._on_face(trk, hb, depth_w) == "front"
                 # a hand is skin: a box with (almost) no skin pixels is on the clothes
                 skin_ok = self._skin_share(trk) >= o.hand_min_skin
+                if skin_ok and o.track_min_changed > 0 and self.finder.last_mask is not None:
+                    skin_ok = self._colour_changed(trk.state.estimate[:2], float(np.mean(half)),
+                                                   self.finder.last_mask, o.track_min_changed)
                 self._notip[name] = (0 if ((tip is not None and skin_ok
                                             and self._at_tip(trk, tip, half)) or on_face)
                                      else self._notip[name] + 1)
@@ -1475,7 +1493,8 @@ class Tracker:
         t = float(np.clip(np.dot(p - a, ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0))
         return float(np.hypot(*(p - (a + t * ab)))) <= k * half
 
-    def _colour_changed(self, centre, half: float, skin: np.ndarray) -> bool:
+    def _colour_changed(self, centre, half: float, skin: np.ndarray,
+                        k: float | None = None) -> bool:
         """False when the skin in the hand box round ``centre`` (working pixels) is the
         learned background's colour on less than ``hand_min_changed`` of its pixels: a skin-
         coloured picture that the mask holds through depth alone (stereo's smeared depth
@@ -1493,7 +1512,7 @@ class Tracker:
         vh, vw = vote.shape
         vy = np.minimum(((ys + y0 + 0.5) * vh / H).astype(np.intp), vh - 1)
         vx = np.minimum(((xs + x0 + 0.5) * vw / W).astype(np.intp), vw - 1)
-        return float(vote[vy, vx].mean()) >= self.options.hand_min_changed
+        return float(vote[vy, vx].mean()) >= (self.options.hand_min_changed if k is None else k)
 
     def _update_status(self) -> None:
         if self.head.active:

@@ -202,7 +202,8 @@ class TrackerOptions:
         """The paper's algorithm as published: a static background learned once (no
         adaptation, no illumination normalisation, the plain AND of the depth and colour
         masks), no depth in the likelihood, 20-bin hue histograms, weights 1/B, no model
-        adaptation, no profile cascade, no exclusion between targets."""
+        adaptation, no profile cascade, no exclusion between targets, none of the later
+        acquisition gates (the head's top check, the hands' colour and own-arm tests)."""
         fg = ForegroundOptions(adapt_rate=0.0, depth_adapt_rate=0.0,
                                normalize_illumination=False,
                                strong_depth_margin_m=math.inf)
@@ -213,8 +214,8 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
-            track_min_changed=0.0,
-            head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0),
+            track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
+            head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
             body=BodyOptions.paper(), name="paper")
 
 

@@ -162,6 +162,11 @@ class TrackerOptions:
     #: segment from its shoulder to it) is that arm's elbow or forearm: it does not make the
     #: missing hand by swapping names (0: off)
     own_arm_width: float = 1.5
+    #: ...for these sources (measured session 7 over three seeds, every scenario: stereo
+    #: loses 0.4 points of mean hand rate without it, `leave` seed 11 61.8/81.6 -> 55.6/70.9;
+    #: one camera gains 0.8 without it, `fast` seed 11's left hand 74.3 -> 88.9, and RGB-D
+    #: 0.1, `leave` seed 0's right 86.2 -> 89.5, every other row the same)
+    own_arm_kinds: tuple[str, ...] = ("stereo",)
     #: a held hand (hold_frames) is reported only while this share of its box is foreground
     #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)
     hold_min_foreground: float = 0.2
@@ -192,6 +197,8 @@ class TrackerOptions:
             raise ConfigError("tracker options: face_min_contrast must be >= 0")
         if not self.face_top_margin > 0 or not self.head_top_margin > 0:
             raise ConfigError("tracker options: face_top_margin and head_top_margin must be > 0")
+        if not set(self.own_arm_kinds) <= {"rgbd", "stereo", "mono"}:
+            raise ConfigError("tracker options: own_arm_kinds among 'rgbd', 'stereo', 'mono'")
         if not (0 <= self.hand_min_changed <= 1 and 0 <= self.track_min_changed <= 1
                 and 0 <= self.hold_min_foreground <= 1):
             raise ConfigError("tracker options: hand_min_changed, track_min_changed and "
@@ -1487,7 +1494,7 @@ class Tracker:
         ``own_arm_width`` hand half-sides of the segment from its ``shoulder`` to it (its
         elbow or bare forearm, which is no other hand whatever side of it it is on)."""
         k = self.options.own_arm_width
-        if k <= 0:
+        if k <= 0 or self.calibration.kind not in self.options.own_arm_kinds:
             return False
         p, a, b = (np.asarray(v, float) for v in (point, shoulder, hand))
         ab = b - a

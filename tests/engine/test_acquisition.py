@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tracker.calib import Calibration
+from tracker.errors import ConfigError
 from tracker.face import FaceDetector, FaceOptions, Region
 from tracker.pipeline import Tracker, TrackerOptions
 
@@ -36,13 +37,19 @@ def test_a_skin_cluster_on_the_unchanged_background_is_no_hand():
 
 
 def test_a_point_on_the_tracked_hands_own_arm_is_its_elbow():
-    tr = _tracker()
+    tr = _tracker(own_arm_kinds=("rgbd",))  # by default stereo's rule only (measured)
     shoulder, hand, half = (100.0, 100.0), (110.0, 170.0), 8.0
     assert tr._on_own_arm((104.0, 135.0), shoulder, hand, half)  # the elbow, mid-arm
     assert tr._on_own_arm((96.0, 110.0), shoulder, hand, half)  # near the shoulder
     assert not tr._on_own_arm((60.0, 170.0), shoulder, hand, half)  # the other hand
     assert not tr._on_own_arm((112.0, 200.0), shoulder, hand, half)  # past the hand
-    assert not _tracker(own_arm_width=0.0)._on_own_arm((104.0, 135.0), shoulder, hand, half)
+    assert not _tracker(own_arm_width=0.0, own_arm_kinds=("rgbd",))._on_own_arm(
+        (104.0, 135.0), shoulder, hand, half)
+    # the default sources: stereo only, so an RGB-D tracker does not veto
+    assert TrackerOptions().own_arm_kinds == ("stereo",)
+    assert not _tracker()._on_own_arm((104.0, 135.0), shoulder, hand, half)
+    with pytest.raises(ConfigError):
+        TrackerOptions(own_arm_kinds=("kinect",))
 
 
 class _Recorder:

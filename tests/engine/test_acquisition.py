@@ -10,6 +10,8 @@ from tracker.errors import ConfigError
 from tracker.face import FaceDetector, FaceOptions, Region
 from tracker.pipeline import Tracker, TrackerOptions
 
+from ._fakes import Recorder as _Recorder
+
 
 def _tracker(**kw):
     return Tracker(Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001), TrackerOptions(**kw), seed=0)
@@ -50,17 +52,6 @@ def test_a_point_on_the_tracked_hands_own_arm_is_its_elbow():
     assert not _tracker()._on_own_arm((104.0, 135.0), shoulder, hand, half)
     with pytest.raises(ConfigError):
         TrackerOptions(own_arm_kinds=("kinect",))
-
-
-class _Recorder:
-    """Stands in for a cascade: records the images it is given, finds nothing."""
-
-    def __init__(self):
-        self.images = []
-
-    def detectMultiScale(self, grey, **kw):
-        self.images.append(grey.copy())
-        return ()
 
 
 def test_a_profile_only_search_skips_the_frontal_cascade():

@@ -10,17 +10,7 @@ from tracker.face import FaceDetector, FaceOptions, Region
 from tracker.pipeline import Tracker, TrackerOptions
 
 from ._clips import studio_clip
-
-
-class _Recorder:
-    """Stands in for a cascade: records the images it is given, finds nothing."""
-
-    def __init__(self):
-        self.images = []
-
-    def detectMultiScale(self, grey, **kw):
-        self.images.append(grey.copy())
-        return ()
+from ._fakes import Recorder as _Recorder
 
 
 def test_process_regions_searches_the_orientations_asked_for():

@@ -12,6 +12,10 @@ import pytest
 from tracker.hands import arm_tip, cap_pieces
 from tracker.identity import assign_tips
 
+from ._fakes import disc as _disc
+from ._fakes import hand_tracker
+from ._fakes import line as _line
+
 
 def test_assign_tips_follows_the_predictions_not_the_current_places():
     # two hands passing each other at 20 px a frame: after the crossing each point is nearer
@@ -63,19 +67,6 @@ def test_assign_tips_arm_evidence_breaks_a_near_tie():
     sides = [[-1, 1], [1, -1]]  # point 1 is on the left tracker's arm, point 0 on the right's
     assert assign_tips(preds, tips, gate=40.0, sides=sides, side_cost=10.0) == [1, 0]
     assert assign_tips(preds, tips, gate=40.0, sides=sides, side_cost=0.0) == [0, 1]
-
-
-def _disc(m, c, r):
-    yy, xx = np.mgrid[0:m.shape[0], 0:m.shape[1]]
-    m |= (xx - c[0]) ** 2 + (yy - c[1]) ** 2 <= r * r
-
-
-def _line(m, a, b, width):
-    import cv2
-
-    u = np.zeros(m.shape, np.uint8)
-    cv2.line(u, a, b, 1, width)
-    m |= u > 0
 
 
 HALF = 9.0
@@ -218,19 +209,6 @@ def test_crossed_hands_over_each_other_are_named_by_their_forearms_in_the_assign
 
 
 # ------------------------------------- names swapped after a crossing, seen by the forearms
-class _State:
-    def __init__(self, x, y):
-        self.estimate = np.array([x, y, 1, 1, 0, 0], float)
-
-
-class _Hand:
-    active = True
-
-    def __init__(self, side, x, y):
-        self.side = side
-        self.state = _State(x, y)
-
-
 def _hanging_arms():
     """Both bare arms hanging on their own sides (uncrossed): the person's left hand on the
     image's right; face centre column 160, hand half-side 9 px."""
@@ -243,19 +221,8 @@ def _hanging_arms():
 
 
 def _tracker(m, lh, rh, **kw):
-    from tracker.calib import Calibration
-    from tracker.hands import HandFinderOptions
-    from tracker.pipeline import Tracker, TrackerOptions
-
-    cal = Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001)
-    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(**kw)))
-    tr._hand_half = lambda: HALF
-    tr._face_box = lambda: (150.0, 40.0, 20.0, 24.0)
-    tr.finder.last_mask = m
     # the trackers came out of a crossing on each other's hands: crossed in the image
-    tr.hands = {"left_hand": _Hand("left", *rh), "right_hand": _Hand("right", *lh)}
-    tr._pair_seen = True
-    return tr
+    return hand_tracker(m, rh, lh, HALF, **kw)
 
 
 def test_crossed_hands_whose_forearms_both_lead_the_other_way_are_renamed_at_once():

@@ -12,20 +12,11 @@ import pytest
 
 from tracker.hands import HandFinder, HandFinderOptions, depth_pieces
 
+from ._fakes import disc as _disc
+from ._fakes import hand_tracker
+from ._fakes import line as _line
+
 HALF = 9.0
-
-
-def _disc(m, c, r):
-    yy, xx = np.mgrid[0:m.shape[0], 0:m.shape[1]]
-    m |= (xx - c[0]) ** 2 + (yy - c[1]) ** 2 <= r * r
-
-
-def _line(m, a, b, width):
-    import cv2
-
-    u = np.zeros(m.shape, np.uint8)
-    cv2.line(u, a, b, 1, width)
-    m |= u > 0
 
 
 def _raised_crossed():
@@ -82,35 +73,8 @@ def test_hand_behind_the_other_forearm_gets_its_own_hand_point_with_depth():
 
 
 # ------------------------------------------------------------ trackers (a Tracker's pieces)
-class _State:
-    def __init__(self, x, y, score=1.0):
-        self.estimate = np.array([x, y, 1, 1, 0, 0], float)
-        self.score = score
-
-
-class _Hand:
-    def __init__(self, side, x, y, score=1.0):
-        self.side = side
-        self.active = True
-        self.state = _State(x, y, score)
-
-    def reset(self):
-        self.active = False
-        self.state = None
-
-
 def _tracker(m, left, right, **kw):
-    from tracker.calib import Calibration
-    from tracker.pipeline import Tracker, TrackerOptions
-
-    cal = Calibration.from_fov("rgbd", 320, 240, 60.0, depth_scale=0.001)
-    tr = Tracker(cal, TrackerOptions(hand_finder=HandFinderOptions(**kw)))
-    tr._hand_half = lambda: HALF
-    tr._face_box = lambda: (150.0, 40.0, 20.0, 24.0)
-    tr.finder.last_mask = m
-    tr.hands = {"left_hand": _Hand("left", *left), "right_hand": _Hand("right", *right)}
-    tr._pair_seen = True
-    return tr
+    return hand_tracker(m, left, right, HALF, **kw)
 
 
 def test_both_trackers_on_one_hand_the_weaker_is_looked_for_again():

@@ -194,8 +194,12 @@ def _run_accuracy_seed(args, seed: int, cache: str | None) -> list:
 
     from ..evaluation import evaluate
 
+    import cv2
+
+    # the libraries' versions: the same tree and renders score differently under others
     print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "
-          f"seed {seed}, configurations {', '.join(args.configs)}")
+          f"seed {seed}, configurations {', '.join(args.configs)}; OpenCV {cv2.__version__}, "
+          f"numpy {np.__version__}")
     summary = []
     for scenario, present in scenario_list(args.scenarios):
         label = scenario + (" (present from frame 0)" if present else "")
@@ -320,7 +324,7 @@ def run_speed(args) -> int:
         cv2.setNumThreads(max(0, int(args.opencv_threads)))
     print(f"bodydesk bench speed: kind {args.kind}, scenario {args.scenario}, {args.frames} "
           f"frames at 640x480 pre-decoded in memory")
-    print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads "
+    print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV {cv2.__version__}, threads "
           f"{cv2.getNumThreads()}; numpy {np.__version__}; load average {_load():.2f}")
     cal, frames, gt, _, _ = render(args.scenario, args.kind, args.frames, cache=args.cache)
     if cal.size != (640, 480):

@@ -1213,7 +1213,7 @@ class Tracker:
                 # a hand is skin: a box with (almost) no skin pixels is on the clothes
                 skin_ok = self._skin_share(trk) >= o.hand_min_skin
                 if skin_ok and o.track_min_changed > 0 and self.finder.last_mask is not None:
-                    skin_ok = self._colour_changed(trk.state.estimate[:2], float(np.mean(half)),
+                    skin_ok = self._colour_changed(trk.state.estimate[:2], half,
                                                    self.finder.last_mask, o.track_min_changed)
                 self._notip[name] = (0 if ((tip is not None and skin_ok
                                             and self._at_tip(trk, tip, half)) or on_face)
@@ -1504,10 +1504,10 @@ class Tracker:
     def _colour_changed(self, centre, half: float, skin: np.ndarray,
                         k: float | None = None) -> bool:
         """False when the skin in the hand box round ``centre`` (working pixels) is the
-        learned background's colour on less than ``hand_min_changed`` of its pixels: a skin-
-        coloured picture that the mask holds through depth alone (stereo's smeared depth
-        beside the head), not a hand that came in front of the background. True without a
-        colour model (its vote abstains where nothing was learned)."""
+        learned background's colour on less than ``k`` (default ``hand_min_changed``) of its
+        pixels: a skin-coloured picture that the mask holds through depth alone (stereo's
+        smeared depth beside the head), not a hand that came in front of the background. True
+        without a colour model (its vote abstains where nothing was learned)."""
         vote = getattr(self, "_color_vote", None)
         if vote is None:
             return True

@@ -192,9 +192,9 @@ def _run_accuracy_seed(args, seed: int, cache: str | None) -> list:
     """One seed's accuracy runs (their tables printed): [(label, config, EvalReport)]."""
     import json
 
-    from ..evaluation import evaluate
-
     import cv2
+
+    from ..evaluation import evaluate
 
     # the libraries' versions: the same tree and renders score differently under others
     print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "

@@ -352,6 +352,12 @@ class Tracker:
                                                 np.random.default_rng(right_ss))}
         self.body = BodyModel(cal, options.body)
         self._thumb: np.ndarray | None = None
+        # per-frame inputs and counters the rules read (set here, not in _reset_state: a
+        # reset kept them before, read through getattr defaults)
+        self._color_vote: np.ndarray | None = None  # the foreground's colour vote (process)
+        self._out_fg: np.ndarray | None = None  # this frame's foreground for _outputs
+        self._pair_close = 0  # frames both hand trackers on one hand (_split_pair)
+        self._cross_one = 0  # frames crossed, named wrong by one forearm (_check_sides)
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -791,21 +797,8 @@ class Tracker:
         self._fg_components = None
 
         def vet(dets):
-            if o.face_min_contrast > 0:  # a face has eyes, brows and a mouth: not a blank wall
-                dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
-            if depth_w is not None:
-                # a human face's physical size; and while no background is known (the whole
-                # frame is searched) a real head stands out in depth from what is beside it
-                dets = [d for d in dets if self._stands_out(d, depth_w, relief=not fg_ready,
-                                                            part=parts)]
-            if parts:  # a face part counts only inside a head the silhouette holds round it
-                dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
-                        if d is not None]
-            if fg_ready and fg_w is not None:  # ...and is the top of an upright person (a
-                # part's head is, by silhouette_head's own test at the head's depth)
-                dets = [d for d in dets
-                        if d.head is not None or self._on_top(d, fg_w, depth_w)]
-            return dets
+            return self._vet_faces(dets, col, depth_w, fg_w, relief=not fg_ready, parts=parts,
+                                   on_top=fg_ready)
 
         frontal = [d for d in dets if not d.profile]
         dets = vet(dets)
@@ -900,15 +893,31 @@ class Tracker:
             return
         dets = self.face.process_regions(col, [reg], fg_full)
         dets = [d for d in dets if d.centre[1] < y * inv]  # above the box's top edge
-        if o.face_min_contrast > 0:
-            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
-        if depth_w is not None:
-            dets = [d for d in dets if self._stands_out(d, depth_w, relief=False)]
         self._fg_components = None  # this frame's silhouette for _on_top
-        dets = [d for d in dets if self._on_top(d, fg_w, depth_w)]
+        dets = self._vet_faces(dets, col, depth_w, fg_w, relief=False)
         self._fg_components = None
         if dets:
             self._start_head(col, small, bins, depth_w, dets[0])
+
+    def _vet_faces(self, dets: list[FaceDetection], col, depth_w, fg_w, relief: bool,
+                   parts: bool = False, on_top: bool = True) -> list[FaceDetection]:
+        """The detections that pass the acquisition's tests, in order: contrast (a face has
+        eyes, brows and a mouth: not a blank wall), with depth a human face's physical size
+        (and with ``relief`` standing out in depth from what is beside it: while no background
+        is known the whole frame is searched), a face part only inside a head the silhouette
+        holds round it (``parts``), and with ``on_top`` the top of an upright person (a part's
+        head is, by silhouette_head's own test at the head's depth)."""
+        o = self.options
+        if o.face_min_contrast > 0:
+            dets = [d for d in dets if _contrast(col, d.box) >= o.face_min_contrast]
+        if depth_w is not None:
+            dets = [d for d in dets if self._stands_out(d, depth_w, relief=relief, part=parts)]
+        if parts:
+            dets = [d for d in (self._frame_part(d, fg_w, depth_w) for d in dets)
+                    if d is not None]
+        if on_top and fg_w is not None:
+            dets = [d for d in dets if d.head is not None or self._on_top(d, fg_w, depth_w)]
+        return dets
 
     def _on_top(self, det: FaceDetection, fg_w: np.ndarray, depth_w=None) -> bool:
         """True when the face is at the top of its foreground region: the person region it lies
@@ -1284,7 +1293,7 @@ class Tracker:
             return
         e, f = lh.state.estimate, rh.state.estimate
         close = math.hypot(e[0] - f[0], e[1] - f[1]) < o.merge_distance * 2 * half
-        self._pair_close = getattr(self, "_pair_close", 0) + 1 if close else 0
+        self._pair_close = self._pair_close + 1 if close else 0
         if self._pair_close < fo.pair_merge_frames:
             return
         tl, tr = taken.get("left_hand") is not None, taken.get("right_hand") is not None
@@ -1357,8 +1366,7 @@ class Tracker:
             # one-sided: one forearm names the other side, the other forearm nothing, frame
             # after frame (cross RGB-D seed 11 frames 237-262: the right tracker lagged and
             # took the uncrossing left hand, the left its right hand, named wrong 26 frames)
-            self._cross_one = (getattr(self, "_cross_one", 0) + 1
-                               if crossed and agree <= -1 else 0)
+            self._cross_one = self._cross_one + 1 if crossed and agree <= -1 else 0
         else:
             self._cross_wrong = 0
             self._cross_one = 0
@@ -1378,7 +1386,7 @@ class Tracker:
                  or (fo.cross_wrong_frames > 0
                      and getattr(self, "_cross_wrong", 0) >= fo.cross_wrong_frames)
                  or (fo.cross_one_sided_frames > 0
-                     and getattr(self, "_cross_one", 0) >= fo.cross_one_sided_frames))
+                     and self._cross_one >= fo.cross_one_sided_frames))
         if self._crossed >= limit or wrong:
             self._arm_wrong = 0
             self._cross_wrong = 0
@@ -1477,7 +1485,7 @@ class Tracker:
         the person: at least ``hold_min_foreground`` of its box is foreground (the person
         turned or walked away from it: no hand is reported on the room). True without a
         foreground."""
-        fg = getattr(self, "_out_fg", None)
+        fg = self._out_fg
         k = self.options.hold_min_foreground
         if fg is None or k <= 0:
             return True
@@ -1508,7 +1516,7 @@ class Tracker:
         pixels: a skin-coloured picture that the mask holds through depth alone (stereo's
         smeared depth beside the head), not a hand that came in front of the background. True
         without a colour model (its vote abstains where nothing was learned)."""
-        vote = getattr(self, "_color_vote", None)
+        vote = self._color_vote
         if vote is None:
             return True
         H, W = skin.shape

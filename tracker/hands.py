@@ -125,6 +125,18 @@ class HandFinderOptions:
     # the far end of an arm's skin is found along the region from the point nearest the
     # shoulder (geodesic_from), not along its main axis
     geodesic_tip: bool = True
+    #: with depth (the kinds in tip_front_kinds): an arm's skin region whose other end (along
+    #: the region, :func:`arm_near_end`) is this much nearer the camera than its far end from
+    #: the shoulder gives that other end. A person facing the camera holds the hand in front
+    #: of the elbow; folded up with the hand by the shoulder or in front of the chest, the
+    #: far end from the shoulder is the elbow (RGB-D `intruder` seed 7). 0: off
+    tip_front_m: float = 0.10
+    #: ... only where the shoulder does not tell the ends apart: the other end at least this
+    #: share of the far end's distance from the nearer shoulder (an arm held out sideways and
+    #: a little back has its hand behind the elbow, far from the shoulder: RGB-D `cross` seed
+    #: 11 frames 249-267; walking past side-on, likewise)
+    tip_front_ratio: float = 0.6
+    tip_front_kinds: tuple[str, ...] = ("rgbd", "stereo")
     palm_grow: float = 1.5
     palm_top: float = 0.8
     # a K-means cluster's hand candidate is taken on its main connected skin region, whole
@@ -284,6 +296,10 @@ class HandFinderOptions:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin, "
                              "split_depth_m, pair_merge_frames, cross_one_sided_frames >= 0, "
                              "arm_reach > 0, split_kinds among 'rgbd', 'stereo', 'mono'")
+        if self.tip_front_m < 0 or self.tip_front_ratio < 0 \
+                or not set(self.tip_front_kinds) <= {"rgbd", "stereo"}:
+            raise ValueError("HandFinderOptions: tip_front_m, tip_front_ratio >= 0, "
+                             "tip_front_kinds among 'rgbd', 'stereo' (the kinds with depth)")
         if min(self.template_cells) < 1 or not 0 < self.template_rate <= 1 \
                 or self.template_gap_m <= 0 or self.template_clear < 0 \
                 or not 0 <= self.template_quantile <= 1 or self.template_follow_m < 0 \
@@ -683,7 +699,8 @@ class HandFinder:
     def tips(self, m: np.ndarray, hand_half: float,
              shoulders: dict[str, tuple[float, float]],
              hands: list[tuple[float, float]] = (),
-             depth: np.ndarray | None = None) -> list[tuple[float, float]]:
+             depth: np.ndarray | None = None,
+             front_depth: np.ndarray | None = None) -> list[tuple[float, float]]:
         """One hand point per connected skin region big enough to be a hand; for a region
         that holds both tracked ``hands`` (their predicted points): one per piece of it
         apart in ``depth`` (:func:`depth_pieces`, the mask's metres), else two when it has
@@ -729,8 +746,50 @@ class HandFinder:
                     # both hands in one region without two arm's ends (hands over each
                     # other): its one far end is neither hand; they coast on their motion
                     continue
-            out.append(self._tip(pts, c, hand_half, shoulders))
+            tip = self._tip(pts, c, hand_half, shoulders)
+            if front_depth is not None and self.options.tip_front_m > 0 and shoulders:
+                tip = self._front_tip(pts, c, tip, hand_half, shoulders, front_depth,
+                                      lab[y:y + h, x:x + w] == i, (x, y))
+            out.append(tip)
         return out
+
+    def _front_tip(self, pts: np.ndarray, centre: tuple[float, float],
+                   tip: tuple[float, float], hand_half: float,
+                   shoulders: dict[str, tuple[float, float]], depth: np.ndarray,
+                   region: np.ndarray, corner: tuple[int, int]) -> tuple[float, float]:
+        """``tip`` (an arm region's far end from the shoulder nearer its ``centre``), or the
+        region's other end when that is about as far from the shoulder (``tip_front_ratio``)
+        and ``tip_front_m`` nearer the camera (each end's depth: the median over the region's
+        pixels within half a hand side of its point; ``region`` the region's crop at
+        ``corner`` of the mask, ``depth`` the mask's metres)."""
+        o = self.options
+        if depth.shape[0] < corner[1] + region.shape[0] or \
+                depth.shape[1] < corner[0] + region.shape[1]:
+            return tip
+        length = o.tip_length * 2 * hand_half
+        other = arm_near_end(pts, length, tip)
+        if other is None:
+            return tip
+        sh = min(shoulders.values(),
+                 key=lambda s: (s[0] - centre[0]) ** 2 + (s[1] - centre[1]) ** 2)
+        if math.hypot(other[0] - sh[0], other[1] - sh[1]) < \
+                o.tip_front_ratio * math.hypot(tip[0] - sh[0], tip[1] - sh[1]):
+            return tip  # the shoulder tells the ends apart
+        x0, y0 = corner
+        crop = depth[y0:y0 + region.shape[0], x0:x0 + region.shape[1]]
+        r = max(2, int(round(0.5 * hand_half)))
+
+        def end_depth(p):
+            u, v = int(round(p[0])) - x0, int(round(p[1])) - y0
+            sl = (slice(max(0, v - r), v + r + 1), slice(max(0, u - r), u + r + 1))
+            z = crop[sl][region[sl]]
+            z = z[np.isfinite(z)]
+            return float(np.median(z)) if z.size else math.nan
+
+        z_tip, z_other = end_depth(tip), end_depth(other)
+        if z_other < z_tip - self.options.tip_front_m:  # (NaN: no)
+            return other
+        return tip
 
     def palm(self, centre: tuple[float, float], half: float) -> tuple[float, float] | None:
         """The palm's centre of the last skin mask under a hand box (:func:`palm_centre`);
@@ -867,6 +926,26 @@ def arm_tip(points: np.ndarray, centre: tuple[float, float], length: float, elon
     ends = [points[int(np.argmin(t))], points[int(np.argmax(t))]]
     far = [math.hypot(e[0] - sh[0], e[1] - sh[1]) for e in ends]
     cap = t <= lo + length if far[0] > far[1] else t >= hi - length
+    p = points[cap].mean(axis=0)
+    return float(p[0]), float(p[1])
+
+
+def arm_near_end(points: np.ndarray, length: float,
+                 tip: tuple[float, float]) -> tuple[float, float] | None:
+    """The other end of an arm's skin region from its hand point ``tip``: the centroid of the
+    last hand ``length`` of the region's (M, 2) ``points`` farthest from ``tip`` along the
+    region (geodesic, from the point nearest ``tip``); ``None`` when the region is not
+    connected or holds no two hand lengths between its ends."""
+    root = int(np.argmin(np.hypot(points[:, 0] - tip[0], points[:, 1] - tip[1])))
+    g = geodesic_from(points, root)
+    if g is None:
+        return None
+    gmax = float(np.nanmax(g))
+    with np.errstate(invalid="ignore"):
+        cap = g >= gmax - length
+    if gmax <= 2 * length or not cap.any():
+        return None
+    cap = cap_piece(points, cap, int(np.nanargmax(g)))
     p = points[cap].mean(axis=0)
     return float(p[0]), float(p[1])
 

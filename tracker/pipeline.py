@@ -588,6 +588,8 @@ class Tracker:
                                     [tuple(h.state.estimate[:2] + h.state.estimate[4:6])
                                      for h in self.hands.values() if h.active],
                                     depth_w if cal.kind in self.finder.options.split_kinds
+                                    else None,
+                                    depth_w if cal.kind in self.finder.options.tip_front_kinds
                                     else None)
         tm["skin"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()

@@ -135,6 +135,9 @@ class HandFinderOptions:
     #: share of the far end's distance from the nearer shoulder (an arm held out sideways and
     #: a little back has its hand behind the elbow, far from the shoulder: RGB-D `cross` seed
     #: 11 frames 249-267; walking past side-on, likewise)
+    #: (a gate on the far end's distance from the shoulder instead, within 5.5 hand
+    #: half-sides, i.e. where it could be an elbow: RGB-D +1.09 points but stereo +0.61 with
+    #: `leave` seed 11 -15; both gates together: RGB-D +0.50; this one: +0.79 and +0.81)
     tip_front_ratio: float = 0.6
     tip_front_kinds: tuple[str, ...] = ("rgbd", "stereo")
     palm_grow: float = 1.5
@@ -747,7 +750,12 @@ class HandFinder:
                     # other): its one far end is neither hand; they coast on their motion
                     continue
             tip = self._tip(pts, c, hand_half, shoulders)
-            if front_depth is not None and self.options.tip_front_m > 0 and shoulders:
+            if front_depth is not None and self.options.tip_front_m > 0 and shoulders and (
+                    sum(_on_region(lab, i, hp, self.options.two_hand_gate * hand_half)
+                        for hp in hands) < 2):
+                # (not on a region holding both tracked hands: crossed forearms, whose ends'
+                # depths are the two arms', not one arm's hand and elbow: stereo `cross`
+                # seed 11 frames 230-250 renamed both hands)
                 tip = self._front_tip(pts, c, tip, hand_half, shoulders, front_depth,
                                       lab[y:y + h, x:x + w] == i, (x, y))
             out.append(tip)

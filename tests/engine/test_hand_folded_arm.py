@@ -110,6 +110,17 @@ def test_a_clear_shoulder_answer_is_kept_however_the_depths_lie():
     assert not _near(tip, hand, 2 * HALF)
 
 
+def test_a_region_holding_both_tracked_hands_is_left_to_the_crossing_rules():
+    # crossed forearms are one region whose ends' depths are the two arms', not one arm's
+    # hand and elbow (stereo cross seed 11 frames 230-250: both hands renamed)
+    m, z, hand, elbow = _folded(hand_z=1.30)
+    finder = HandFinder(HandFinderOptions(two_hand_ends=False))
+    (tip,) = finder.tips(m, HALF, SH, hands=[(150.0, 140.0)], front_depth=z)
+    assert _near(tip, hand, 1.2 * HALF)  # one tracked hand on it: the rule
+    (tip,) = finder.tips(m, HALF, SH, hands=[(150.0, 140.0), (125.0, 165.0)], front_depth=z)
+    assert _near(tip, elbow, 1.2 * HALF)  # both: the far end, as without depth
+
+
 def test_tip_front_options_are_validated():
     for bad in (dict(tip_front_m=-0.1), dict(tip_front_ratio=-1),
                 dict(tip_front_kinds=("kinect",))):

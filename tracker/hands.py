@@ -244,13 +244,13 @@ class HandFinderOptions:
     # torso_gap_m). A shirt of the skin's colours taught the clothing rule the hands' colours
     # too: the hands beside the body and in front of it went with it (RGB-D `skin` seed 11
     # 0.0/11.6 %). False: anywhere (the rule without depth).
-    # Off by default: over all ten scenarios and both seeds it loses more than it gains
-    # (bench accuracy, tree of 011cd6b vs dad0f05, L/R %: RGB-D `skin` seed 11 0.0/11.6 ->
-    # 96.1/91.4 and stereo `fast` seed 7 +9/+4, but RGB-D `intruder` seed 7 83.6/81.5 ->
-    # 56.5/61.6, `leave` seed 11 left 73.9 -> 6.3, stereo seed 11 `cross` 71.4/45.0 ->
-    # 58.1/27.3, `leave` 55.6/70.9 -> 41.0/28.4, `skin` seed 7 right 97.4 -> 67.0 RGB-D):
-    # a hand resting on or hanging over the torso lies on its surface (docs/tracker.md)
-    torso_clothes: bool = False
+    # On every chest it lost more than it gained (session 6: bench accuracy, tree of 011cd6b
+    # vs dad0f05, L/R %: RGB-D `skin` seed 11 0.0/11.6 -> 96.1/91.4 and stereo `fast` seed 7
+    # +9/+4, but RGB-D `intruder` seed 7 83.6/81.5 -> 56.5/61.6, `leave` seed 11 left 73.9 ->
+    # 6.3, stereo seed 11 `cross` 71.4/45.0 -> 58.1/27.3, `leave` 55.6/70.9 -> 41.0/28.4): a
+    # hand resting on or hanging over the torso lies on its surface (docs/tracker.md). So it
+    # runs only where the chest is of the skin's colours (torso_skin_chest_only, session 8)
+    torso_clothes: bool = True
     torso_half_width: float = 1.0
     torso_gap_m: float = 0.05
     torso_gap_sd: float = 2.5
@@ -264,6 +264,14 @@ class HandFinderOptions:
     # against the body or before it by less than the gap (stereo's depth spreads onto it)
     # was removed (studio seed 7: stereo `calm` left 93 -> 63 %, RGB-D `sign` 80 -> 63 %)
     torso_skin_share: float = 0.5
+    #: the torso rule only where the chest is of the skin's colours (torso_skin_share); on
+    #: any other chest the clothing's colours go anywhere, as with the rule off. Ten scenarios
+    #: x seeds 7/11/0 against the rule off (session 8): RGB-D +2.37 points (`skin` seed 11
+    #: 0.0/0.0 -> 88.4/82.0 %, seed 0 34.2/54.0 -> 92.0/63.7, seed 7 right 100 -> 67.4: a
+    #: tracker on the bare shoulders during the walk-in; `intruder` seed 7 -1.7), stereo
+    #: +2.04 (`skin` seeds 11/0/7 only: 6.9/3.4 -> 82.3/51.9, 39.1/29.4 -> 94.1/42.4,
+    #: 86.7/81.5 -> 89.7/70.4)
+    torso_skin_chest_only: bool = True
 
     def __post_init__(self) -> None:
         if (self.face_margin < 1 or self.face_margin_depth < 1 or self.tip_length <= 0
@@ -573,11 +581,15 @@ class HandFinder:
                     ys, xs = np.nonzero(m)
                     drop = clothing[self._coarse(index[ys, xs], bits)]
                     if has_depth and self.options.torso_clothes:
-                        torso = self._torso(depth, foreground, head_box)
-                        if self.options.torso_any_colour and self._skin_torso(
-                                lut_mask, foreground, torso):
+                        # the column alone first (no depth planes): the chest's colours
+                        # decide whether the planes are fitted at all (they cost ~0.9 ms)
+                        skin_chest = self.options.torso_any_colour and self._skin_torso(
+                            lut_mask, foreground, self._torso(None, foreground, head_box))
+                        if skin_chest:
                             drop = np.ones_like(drop)
-                        if drop.any():
+                        if drop.any() and (skin_chest
+                                           or not self.options.torso_skin_chest_only):
+                            torso = self._torso(depth, foreground, head_box)
                             drop[drop] = torso.on_torso(xs[drop], ys[drop],
                                                         depth[ys[drop], xs[drop]])
                     zc = [z for z in self._parts_z if z is not None]

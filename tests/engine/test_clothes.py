@@ -16,7 +16,9 @@ from ._blobs import SKIN, background, draw_blob
 
 FACE = (142.0, 38.0, 36.0, 44.0)  # x, y, w, h (working pixels): the face drawn at (160, 60)
 BEIGE = (105, 138, 196)  # a shirt of the skin's colours (BGR), a shade off the face's
-ON = HandFinderOptions(torso_clothes=True)  # (off by default: docs/tracker.md, Hands)
+# the torso rule on every chest (by default it runs only where the chest is of the skin's
+# colours: torso_skin_chest_only; docs/tracker.md, Hands)
+ON = HandFinderOptions(torso_clothes=True, torso_skin_chest_only=False)
 
 
 def _person(rng, z_head=1.5, z_body=1.58, slant=0.0):
@@ -190,3 +192,39 @@ def test_a_hand_resting_on_a_shirt_not_of_the_skins_colours_is_kept(rng):
     finder, lut = _learned(img, fg, depth, replace(ON, torso_skin_share=0.0))
     m = finder.skin_mask(lut, colour_index(img, 5), fg, FACE, depth=depth, head_depth=1.5)
     assert m[hand].mean() < 0.2
+
+
+def test_chest_only_keeps_the_colour_rule_everywhere_when_the_chest_is_not_skin(rng):
+    """``torso_skin_chest_only``: the torso rule where the chest is of the skin's colours, and
+    on any other chest the clothing's colours go anywhere, as with the rule off (a blue shirt
+    with beige patches: a beige patch beside the body goes)."""
+    img = background(rng)
+    fg = np.zeros(img.shape[:2], bool)
+    depth = np.full(img.shape[:2], 3.0)
+    draw_blob(img, (160, 165), (32, 75), (150, 60, 40), rng, fg, depth, 1.58)
+    for cx in (142, 178):  # the shirt's pattern: beige, less than half the chest
+        draw_blob(img, (cx, 155), (11, 14), BEIGE, rng, fg, depth, 1.58)
+    draw_blob(img, (160, 60), (18, 22), SKIN, rng, fg, depth, 1.5)
+    side = draw_blob(img, (228, 200), (8, 10), BEIGE, rng, fg, depth, 1.58)
+    index = colour_index(img, 5)
+    only = replace(ON, torso_skin_chest_only=True)
+    kept = {}
+    assert HandFinderOptions().torso_clothes and HandFinderOptions().torso_skin_chest_only
+    off, on_any = (HandFinderOptions(torso_clothes=False),
+                   HandFinderOptions(torso_skin_chest_only=False))
+    for name, o in (("off", off), ("torso", on_any), ("chest only", only)):
+        finder, lut = _learned(img, fg, depth, o)
+        assert lut[index][side].mean() > 0.5  # the patch passes the face's skin model
+        kept[name] = finder.skin_mask(lut, index, fg, FACE, depth=depth,
+                                      head_depth=1.5)[side].mean()
+    assert kept["torso"] > 0.8  # off the torso's surface the rule keeps it
+    assert kept["off"] < 0.2 and kept["chest only"] < 0.2, kept
+    # on a chest of the skin's colours chest-only is the torso rule
+    img, fg, depth, body = _person(rng)
+    side = draw_blob(img, (222, 200), (8, 10), BEIGE, rng, fg, depth, 1.58)
+    index = colour_index(img, 5)
+    a, lut = _learned(img, fg, depth, ON)
+    b, _ = _learned(img, fg, depth, only)
+    ma = a.skin_mask(lut, index, fg, FACE, depth=depth, head_depth=1.5)
+    mb = b.skin_mask(lut, index, fg, FACE, depth=depth, head_depth=1.5)
+    assert np.array_equal(ma, mb) and ma[side].mean() > 0.8

@@ -82,8 +82,8 @@ def test_a_bare_arm_in_front_of_a_skin_coloured_shirt_is_kept(rng, z_arm_front):
     # the shirt's colours pass the face's skin model: only the clothing rule removes them
     assert lut[index][shirt].mean() > 0.5
 
-    # (the clothing colour rule anywhere, the default; torso_clothes: tests/engine/
-    # test_clothes.py)
+    # (the clothing colour rule anywhere: torso_clothes off; the torso rule, by default on
+    # a chest of the skin's colours like this one: tests/engine/test_clothes.py)
     def mask(options=HandFinderOptions(clothes_front_m=0.08, torso_clothes=False)):
         return HandFinder(options).skin_mask(lut, index, fg, FACE, depth=depth,
                                              head_depth=z_head)

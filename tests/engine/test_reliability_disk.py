@@ -61,10 +61,16 @@ def test_track_output_ends_with_whole_lines_when_the_disk_fills_up(tmp_path):
     assert [f["frame"] for f in frames] == list(range(held))
 
 
+#: a fake camera at 30 frames a second: the recording's timestamps say 30 fps, so a
+#: ``--realtime`` replay of it takes seconds (of one made at CAM's speed, ~2000 fps, it ended
+#: before the test could delete the folder: the copy test failed 4 runs in 5 on this machine)
+CAM30 = "0:size=64x48,fps=30"
+
+
 def _recording(tmp_path: Path, frames: int = 90) -> Path:
     rec = tmp_path / "rec"
     res = bodydesk("record", "camera:0", str(rec), "--frames", str(frames), cwd=tmp_path,
-                   fakes=CAM)
+                   fakes=CAM30)
     assert res.returncode == 0, res.stderr
     return rec
 

@@ -210,7 +210,9 @@ class TrackerOptions:
         adaptation, no illumination normalisation, the plain AND of the depth and colour
         masks), no depth in the likelihood, 20-bin hue histograms, weights 1/B, no model
         adaptation, no profile cascade, no exclusion between targets, none of the later
-        acquisition gates (the head's top check, the hands' colour and own-arm tests)."""
+        acquisition gates (the head's top check, the hands' colour and own-arm tests), none
+        of session 8's hand rules (the folded forearm's front end, the torso rule on a chest
+        of the skin's colours)."""
         fg = ForegroundOptions(adapt_rate=0.0, depth_adapt_rate=0.0,
                                normalize_illumination=False,
                                strong_depth_margin_m=math.inf)
@@ -223,6 +225,7 @@ class TrackerOptions:
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
             track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
+            hand_finder=HandFinderOptions(tip_front_m=0.0, torso_clothes=False),
             body=BodyOptions.paper(), name="paper")
 
 

@@ -167,3 +167,11 @@ def test_folded_forearms_keep_their_hands_in_the_intruder_clip():
     off, on = rate(0.0), rate(TrackerOptions().hand_finder.tip_front_m)
     # measured: 0.52 off, 0.86 on
     assert on >= off + 0.2, (on, off)
+
+
+def test_the_papers_configuration_runs_neither_session_8_hand_rule():
+    from tracker.pipeline import TrackerOptions
+
+    d, p = TrackerOptions().hand_finder, TrackerOptions.paper().hand_finder
+    assert d.tip_front_m > 0 and d.torso_clothes and d.torso_skin_chest_only
+    assert p.tip_front_m == 0 and not p.torso_clothes

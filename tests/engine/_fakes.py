@@ -67,3 +67,26 @@ class Recorder:
     def detectMultiScale(self, grey, **kw):
         self.images.append(grey.copy())
         return ()
+
+
+def hand_rate(tracker, frames, truth, start: int = 0) -> float:
+    """Share of the frames from ``start`` with a hand in view where ``tracker``'s hand is
+    within half the larger side of its true box (the bench's rule), both hands together;
+    every frame is tracked."""
+    import math
+
+    hits = scored = 0
+    for i, (f, g) in enumerate(zip(frames, truth)):
+        r = tracker.process(f)
+        if i < start:
+            continue
+        for name in ("left_hand", "right_hand"):
+            j = g.joints.get(name)
+            if j is None or not j.visible or j.box is None:
+                continue
+            scored += 1
+            e = r.joints.get(name)
+            x, y, w, h = j.box
+            hits += e is not None and math.hypot(e.uv[0] - (x + w / 2),
+                                                 e.uv[1] - (y + h / 2)) <= max(w, h) / 2
+    return hits / max(scored, 1)

@@ -11,6 +11,7 @@ import pytest
 from tracker.hands import HandFinder, HandFinderOptions, arm_near_end
 
 from ._fakes import disc as _disc
+from ._fakes import hand_rate
 from ._fakes import line as _line
 
 HALF = 9.0
@@ -147,22 +148,7 @@ def test_folded_forearms_keep_their_hands_in_the_intruder_clip():
     def rate(front_m: float) -> float:
         o = TrackerOptions()
         o = replace(o, hand_finder=replace(o.hand_finder, tip_front_m=front_m))
-        tr = Tracker(cal, o, seed=0)
-        hits = scored = 0
-        for i, (f, g) in enumerate(zip(frames, gt)):
-            r = tr.process(f)
-            if i < 100:
-                continue
-            for name in ("left_hand", "right_hand"):
-                j = g.joints.get(name)
-                if j is None or not j.visible or j.box is None:
-                    continue
-                scored += 1
-                e = r.joints.get(name)
-                x, y, w, h = j.box
-                hits += e is not None and math.hypot(e.uv[0] - (x + w / 2),
-                                                     e.uv[1] - (y + h / 2)) <= max(w, h) / 2
-        return hits / max(scored, 1)
+        return hand_rate(Tracker(cal, o, seed=0), frames, gt, start=100)
 
     off, on = rate(0.0), rate(TrackerOptions().hand_finder.tip_front_m)
     # measured: 0.52 off, 0.86 on

@@ -5,7 +5,6 @@ onto them saw skin, foreground and a region end, and stayed. Its box's skin is t
 background's colour, which a hand come in front of the background is not: such a tracker
 counts as off every hand point and is let go after notip_frames."""
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -13,6 +12,8 @@ import pytest
 
 from tracker.pipeline import Tracker, TrackerOptions
 from tracker.synth import SyntheticSource
+
+from ._fakes import hand_rate
 
 FRAMES = 150
 
@@ -33,20 +34,8 @@ def _hand_rate(pink_wall, k: float) -> float:
     """Share of the frames with a hand in view where the tracked hand is within half the
     larger side of its true box (the bench's rule), both hands together."""
     cal, frames, gt = pink_wall
-    tr = Tracker(cal, replace(TrackerOptions(), track_min_changed=k), seed=0)
-    hits = scored = 0
-    for f, g in zip(frames, gt):
-        r = tr.process(f)
-        for name in ("left_hand", "right_hand"):
-            j = g.joints.get(name)
-            if j is None or not j.visible or j.box is None:
-                continue
-            scored += 1
-            e = r.joints.get(name)
-            x, y, w, h = j.box
-            hits += e is not None and math.hypot(e.uv[0] - (x + w / 2),
-                                                 e.uv[1] - (y + h / 2)) <= max(w, h) / 2
-    return hits / max(scored, 1)
+    return hand_rate(Tracker(cal, replace(TrackerOptions(), track_min_changed=k), seed=0),
+                     frames, gt)
 
 
 def test_options_are_validated():

@@ -720,7 +720,9 @@ class HandFinder:
         that holds both tracked ``hands`` (their predicted points): one per piece of it
         apart in ``depth`` (:func:`depth_pieces`, the mask's metres), else two when it has
         two arm's ends away from the shoulders (:func:`arm_ends`: crossed bare forearms are
-        one X of skin, and its one far end was the crossing)."""
+        one X of skin, and its one far end was the crossing). With ``front_depth`` (the
+        mask's metres) an arm's region may give its other end instead of its far end from
+        the shoulder (``tip_front_m``: a forearm folded up with the hand by the shoulder)."""
         import cv2
 
         area = (2 * hand_half) ** 2
@@ -807,7 +809,7 @@ class HandFinder:
             return float(np.median(z)) if z.size else math.nan
 
         z_tip, z_other = end_depth(tip), end_depth(other)
-        if z_other < z_tip - self.options.tip_front_m:  # (NaN: no)
+        if z_other < z_tip - o.tip_front_m:  # (NaN: no)
             return other
         return tip
 

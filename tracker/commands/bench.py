@@ -53,10 +53,14 @@ def resident_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def options_for(config: str):
+def options_for(config: str, overrides=None):
+    """The tracker options of a configuration (``default``, ``paper``), with ``overrides``
+    (``["hand_finder.tip_front_m=0", ...]``: tracker.overrides) applied."""
+    from ..overrides import apply_overrides
     from ..pipeline import TrackerOptions
 
-    return TrackerOptions.paper() if config == "paper" else TrackerOptions()
+    base = TrackerOptions.paper() if config == "paper" else TrackerOptions()
+    return apply_overrides(base, overrides)
 
 
 def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: bool = False,
@@ -103,10 +107,10 @@ def render(scenario: str, kind: str, frames: int, seed: int = SEED, present: boo
     return cal, out, gt, labels, fps
 
 
-def track_frames(cal, frames, config: str, seed: int = 0):
+def track_frames(cal, frames, config: str, seed: int = 0, overrides=None):
     from ..pipeline import Tracker
 
-    tr = Tracker(cal, options_for(config), seed=seed)
+    tr = Tracker(cal, options_for(config, overrides), seed=seed)
     results = [tr.process(f) for f in frames]
     return results
 
@@ -131,7 +135,17 @@ def add_accuracy(p) -> None:
     seeds.add_argument("--seeds", type=int, nargs="+", metavar="SEED",
                        help="run every seed in turn: the tables of each and the mean over seeds "
                             "(a change judged on several sets of scenes in one command)")
+    add_set(p)
     _add_against(p)
+
+
+def add_set(p) -> None:
+    p.add_argument("--set", dest="overrides", action="append", metavar="OPTION=VALUE",
+                   default=[],
+                   help="change one tracker option of every configuration run, by its dotted "
+                        "path in TrackerOptions (repeatable; e.g. --set "
+                        "hand_finder.tip_front_m=0 --set n_particles=80): a sweep or an "
+                        "option's effect measured by this command")
 
 
 def _add_against(p) -> None:
@@ -168,6 +182,15 @@ def scenario_list(names):
 def run_accuracy(args) -> int:
     from . import ab
 
+    overrides = getattr(args, "overrides", None) or []
+    if overrides:
+        from ..errors import InputError
+
+        if getattr(args, "against", None):
+            raise InputError("--set changes this checkout's options only; run the bench once "
+                             "with --set and once without it instead of --against")
+        for config in args.configs:
+            options_for(config, overrides)  # a wrong override stops before any rendering
     if getattr(args, "against", None):
         return ab.run_accuracy_ab(args)
     if getattr(args, "repo", None):
@@ -197,9 +220,11 @@ def _run_accuracy_seed(args, seed: int, cache: str | None) -> list:
     from ..evaluation import evaluate
 
     # the libraries' versions: the same tree and renders score differently under others
+    overrides = getattr(args, "overrides", None) or []
     print(f"bodydesk bench accuracy: kind {args.kind}, {args.frames} frames per scenario, "
           f"seed {seed}, configurations {', '.join(args.configs)}; OpenCV {cv2.__version__}, "
-          f"numpy {np.__version__}")
+          f"numpy {np.__version__}"
+          + (f"; options changed: {' '.join(overrides)}" if overrides else ""))
     summary = []
     for scenario, present in scenario_list(args.scenarios):
         label = scenario + (" (present from frame 0)" if present else "")
@@ -209,7 +234,7 @@ def _run_accuracy_seed(args, seed: int, cache: str | None) -> list:
         t_render = time.perf_counter() - t0
         for config in args.configs:
             t1 = time.perf_counter()
-            res = track_frames(cal, frames, config)
+            res = track_frames(cal, frames, config, overrides=overrides)
             dt = time.perf_counter() - t1
             preds = [r.frame_json() for r in res]
             # no gesture recogniser runs here (`bodydesk bench gestures` scores them): scoring

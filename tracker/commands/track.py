@@ -30,6 +30,9 @@ def add_arguments(p) -> None:
     p.add_argument("--config", choices=("default", "paper"), default="default",
                    help="tracker configuration: ours, or the paper's algorithm as published")
     add_frames(p)
+    from .bench import add_set
+
+    add_set(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the particle filters")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--pipelined", action="store_true",
@@ -72,10 +75,13 @@ def run(args) -> int:
     from ..pipeline import Tracker, TrackerOptions
     from ..sources import open_source
 
+    from ..overrides import apply_overrides
+
     out_path = check_output_file(args.output)
     check_positive(args.frames, "--frames")
+    opts = apply_overrides(TrackerOptions.paper() if args.config == "paper"
+                           else TrackerOptions(), args.overrides)
     src = open_source(_spec(args.input, args.kind), realtime=args.realtime)
-    opts = TrackerOptions.paper() if args.config == "paper" else TrackerOptions()
     n_total = getattr(src.info, "frames", None)
     if args.frames:
         n_total = min(n_total, args.frames) if n_total else args.frames

@@ -47,7 +47,10 @@ def _coerce(text: str, name: str, old: Any, value: Any) -> Any:
     elif isinstance(old, tuple):
         if isinstance(value, list):
             return tuple(value)
-    elif old is None or isinstance(old, str):
+    elif isinstance(old, str):
+        if isinstance(value, str):
+            return value
+    elif old is None:  # (an optional field: its own validation judges the value)
         if value is None or isinstance(value, (str, int, float)):
             return value
     raise ConfigError(f"--set {text}: {name} is {type(old).__name__} ({old!r}), not "

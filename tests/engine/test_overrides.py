@@ -34,6 +34,7 @@ def test_overrides_reach_nested_options_and_keep_the_rest():
     ("work_width=0.5", "work_width is int (320), not 0.5"),
     ("hand_finder.torso_clothes=1", "torso_clothes is bool"),
     ("hand_finder=3", "hand_finder is a group of options"),
+    ("name=3", "name is str ('default'), not 3"),
     ("work_width.x=3", "work_width is no group of options"),
     ("n_particles", "write OPTION=VALUE"),
     ("=3", "write OPTION=VALUE"),

@@ -27,6 +27,16 @@ def add_frames(p: argparse.ArgumentParser, help: str = "stop after N frames") ->
     p.add_argument("--frames", type=int, metavar="N", help=help)
 
 
+def add_set(p: argparse.ArgumentParser) -> None:
+    """``--set OPTION=VALUE`` (repeatable): tracker options by dotted path (tracker.overrides)."""
+    p.add_argument("--set", dest="overrides", action="append", metavar="OPTION=VALUE",
+                   default=[],
+                   help="change one tracker option of every configuration run, by its dotted "
+                        "path in TrackerOptions (repeatable; e.g. --set "
+                        "hand_finder.tip_front_m=0 --set n_particles=80): a sweep or an "
+                        "option's effect measured by this command")
+
+
 def add_kind(p: argparse.ArgumentParser, default: str | None = None,
              help: str = "for synthetic:SCENARIO, which camera renders it (default rgbd)") -> None:
     p.add_argument("--kind", choices=KINDS, default=default, help=help)

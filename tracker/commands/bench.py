@@ -20,6 +20,8 @@ from typing import Callable
 
 import numpy as np
 
+from ._common import add_set
+
 HELP = "measure the tracker: accuracy on the synthetic scenarios, or speed"
 DESCRIPTION = HELP + " (each beside the paper's configuration)"
 
@@ -137,15 +139,6 @@ def add_accuracy(p) -> None:
                             "(a change judged on several sets of scenes in one command)")
     add_set(p)
     _add_against(p)
-
-
-def add_set(p) -> None:
-    p.add_argument("--set", dest="overrides", action="append", metavar="OPTION=VALUE",
-                   default=[],
-                   help="change one tracker option of every configuration run, by its dotted "
-                        "path in TrackerOptions (repeatable; e.g. --set "
-                        "hand_finder.tip_front_m=0 --set n_particles=80): a sweep or an "
-                        "option's effect measured by this command")
 
 
 def _add_against(p) -> None:

@@ -13,8 +13,8 @@ import sys
 import time
 
 from ..errors import BodydeskError
-from ._common import (add_frames, add_kind, add_output_file, add_realtime, cannot_write,
-                      check_output_file, check_positive)
+from ._common import (add_frames, add_kind, add_output_file, add_realtime, add_set,
+                      cannot_write, check_output_file, check_positive)
 
 HELP = "track a recording, video, camera or synthetic scene and write the 3D joints as JSONL"
 DESCRIPTION = (HELP + ". INPUT is any source spec: a recording folder, video:PATH, camera:N, "
@@ -30,8 +30,6 @@ def add_arguments(p) -> None:
     p.add_argument("--config", choices=("default", "paper"), default="default",
                    help="tracker configuration: ours, or the paper's algorithm as published")
     add_frames(p)
-    from .bench import add_set
-
     add_set(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the particle filters")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -72,10 +70,9 @@ def _write_whole_lines(fh, data: bytes) -> None:
 
 
 def run(args) -> int:
+    from ..overrides import apply_overrides
     from ..pipeline import Tracker, TrackerOptions
     from ..sources import open_source
-
-    from ..overrides import apply_overrides
 
     out_path = check_output_file(args.output)
     check_positive(args.frames, "--frames")

@@ -67,6 +67,19 @@ class FaceOptions:
     #: faces (1.3 broke acquisition of the real Kinect person turning away: 104 -> 79 px in
     #: three frames)
     confirm_size_ratio: float = 1.5
+    #: coarse to fine (searches asked for it, ``process_regions(coarse=True)``; the tracker's
+    #: ``coarse_face_kinds``): each cascade first runs with this pyramid step (None: off), and
+    #: only where it fires again with the search's own step (``scale_factor``), in a window
+    #: of ``refine_pad`` face widths round the hit and for widths within ``refine_ratio`` of
+    #: it. A fruitless search, the usual case while a person walks in, then costs about half
+    #: (the pyramid's area falls with the step); a found face keeps the fine search's box, or
+    #: the coarse one where the fine search in its window finds nothing
+    coarse_scale_factor: float | None = 1.1
+    #: the coarse pass's own ``min_neighbors`` (below the search's: a face the fine step finds
+    #: may have fewer neighbours at the coarse one; the fine pass applies the full count)
+    coarse_min_neighbors: int = 1
+    refine_pad: float = 0.5
+    refine_ratio: float = 1.3
 
     def __post_init__(self) -> None:
         if self.detect_width < 64:
@@ -84,6 +97,10 @@ class FaceOptions:
             raise ValueError("FaceOptions: confirm_foreground >= 1, confirm_size_ratio >= 1")
         if self.detect_min_px < 24:
             raise ValueError("FaceOptions.detect_min_px must be >= 24 (the cascade's window)")
+        if self.coarse_scale_factor is not None and not self.coarse_scale_factor > 1.0:
+            raise ValueError("FaceOptions.coarse_scale_factor must be > 1 (or None: off)")
+        if self.refine_pad < 0 or self.refine_ratio < 1:
+            raise ValueError("FaceOptions: refine_pad >= 0 and refine_ratio >= 1")
 
 
 @dataclass(frozen=True)
@@ -223,7 +240,8 @@ class FaceDetector:
                         scale_factor: float | None = None,
                         parts: bool = False,
                         profile_flips: tuple[bool, ...] = (False, True),
-                        use_frontal: bool = True) -> list[FaceDetection]:
+                        use_frontal: bool = True,
+                        coarse: bool = False) -> list[FaceDetection]:
         """Faces in each region with a width in the region's plausible range (narrowed to the
         options' ``min_face_frac``/``max_face_frac`` of the image width), largest first, with
         overlapping detections merged. ``foreground``: a bool mask of any resolution (it is
@@ -232,7 +250,8 @@ class FaceDetector:
         ``parts``: down to ``min_part_frac`` of the image width (face parts) instead of
         ``min_face_frac``. ``profile_flips``: the profile cascade's orientations tried (False:
         as is, True: mirrored; it is one-sided). ``use_frontal`` False: the profile cascade
-        alone (the tracker's second search when every frontal detection failed its checks)."""
+        alone (the tracker's second search when every frontal detection failed its checks).
+        ``coarse``: coarse to fine (the options' ``coarse_scale_factor``, when set)."""
         import cv2
 
         o = self.options
@@ -271,17 +290,13 @@ class FaceDetector:
                 continue
             here: list[tuple[np.ndarray, bool]] = []
             if use_frontal:
-                r = self._frontal.detectMultiScale(grey, scaleFactor=sf,
-                                                   minNeighbors=o.min_neighbors,
-                                                   minSize=(mn, mn), maxSize=(mx, mx))
-                here += [(np.asarray(b, float), False) for b in (r if len(r) else [])]
+                r = self._detect(self._frontal, grey, sf, mn, mx, coarse)
+                here += [(np.asarray(b, float), False) for b in r]
             if not here and use_profile and self._profile is not None:
                 for flip in profile_flips:
                     g = grey[:, ::-1].copy() if flip else grey
-                    r = self._profile.detectMultiScale(g, scaleFactor=sf,
-                                                       minNeighbors=o.min_neighbors,
-                                                       minSize=(mn, mn), maxSize=(mx, mx))
-                    for b in (r if len(r) else []):
+                    r = self._detect(self._profile, g, sf, mn, mx, coarse)
+                    for b in r:
                         b = np.asarray(b, float)
                         if flip:
                             b[0] = g.shape[1] - b[0] - b[2]
@@ -308,6 +323,39 @@ class FaceDetector:
             if all(_overlap(d.box, k.box) <= o.overlap for k in kept):
                 kept.append(d)
         return kept
+
+    def _detect(self, cascade, grey: np.ndarray, sf: float, mn: int, mx: int,
+                coarse: bool) -> list:
+        """The cascade's boxes (x, y, w, h) in ``grey`` for sizes ``mn``..``mx`` at pyramid
+        step ``sf``, coarse to fine when the options say so (``coarse_scale_factor``)."""
+        o = self.options
+        csf = o.coarse_scale_factor
+        if not coarse or csf is None or csf <= sf:
+            r = cascade.detectMultiScale(grey, scaleFactor=sf, minNeighbors=o.min_neighbors,
+                                         minSize=(mn, mn), maxSize=(mx, mx))
+            return list(r) if len(r) else []
+        coarse = cascade.detectMultiScale(grey, scaleFactor=csf,
+                                          minNeighbors=o.coarse_min_neighbors,
+                                          minSize=(mn, mn), maxSize=(mx, mx))
+        out: list = []
+        H, W = grey.shape[:2]
+        for cx, cy, cw, ch in (coarse if len(coarse) else []):
+            pad = int(math.ceil(o.refine_pad * max(cw, ch)))
+            x0, y0 = max(0, int(cx) - pad), max(0, int(cy) - pad)
+            x1, y1 = min(W, int(cx + cw) + pad), min(H, int(cy + ch) + pad)
+            lo = max(mn, int(math.floor(cw / o.refine_ratio)))
+            hi = min(mx, int(math.ceil(cw * o.refine_ratio)))
+            fine = (cascade.detectMultiScale(grey[y0:y1, x0:x1], scaleFactor=sf,
+                                             minNeighbors=o.min_neighbors, minSize=(lo, lo),
+                                             maxSize=(hi, hi))
+                    if hi > lo and min(x1 - x0, y1 - y0) >= lo else ())
+            # (overlapping boxes, from neighbouring windows or one face's parts, are left
+            # to process_regions' suppression, where the larger box wins as in a plain search)
+            if len(fine):
+                out += [np.array([b[0] + x0, b[1] + y0, b[2], b[3]], float) for b in fine]
+            else:
+                out.append(np.array([cx, cy, cw, ch], float))  # the coarse hit stands
+        return out
 
     def _skin_coloured(self, bgr: np.ndarray, box) -> bool:
         from .color import bgr_to_hsi

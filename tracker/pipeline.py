@@ -167,6 +167,14 @@ class TrackerOptions:
     #: one camera gains 0.8 without it, `fast` seed 11's left hand 74.3 -> 88.9, and RGB-D
     #: 0.1, `leave` seed 0's right 86.2 -> 89.5, every other row the same)
     own_arm_kinds: tuple[str, ...] = ("stereo",)
+    #: the acquisition's searches on the foreground run coarse to fine (FaceOptions'
+    #: ``coarse_scale_factor``) for these sources. Measured session 9 over three seeds, every
+    #: scenario (docs/benchmarks.md, "Session 9"): RGB-D finds the walking-in face earlier
+    #: (worst acquisition 34 -> 24 frames, head >= 98 % on two more rows, mean head +0.43
+    #: points, hands -1.05) and its face stage costs 1.63 -> 0.96 ms a frame on `calm`;
+    #: stereo's noisier silhouettes let the extra chances start a head on a bare chest
+    #: (`skin` seed 0: head 98.3 -> 29.4 %), so stereo keeps the full search
+    coarse_face_kinds: tuple[str, ...] = ("rgbd",)
     #: a held hand (hold_frames) is reported only while this share of its box is foreground
     #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)
     hold_min_foreground: float = 0.2
@@ -199,6 +207,9 @@ class TrackerOptions:
             raise ConfigError("tracker options: face_top_margin and head_top_margin must be > 0")
         if not set(self.own_arm_kinds) <= {"rgbd", "stereo", "mono"}:
             raise ConfigError("tracker options: own_arm_kinds among 'rgbd', 'stereo', 'mono'")
+        if not set(self.coarse_face_kinds) <= {"rgbd", "stereo", "mono"}:
+            raise ConfigError("tracker options: coarse_face_kinds among 'rgbd', 'stereo', "
+                              "'mono'")
         if not (0 <= self.hand_min_changed <= 1 and 0 <= self.track_min_changed <= 1
                 and 0 <= self.hold_min_foreground <= 1):
             raise ConfigError("tracker options: hand_min_changed, track_min_changed and "
@@ -226,7 +237,7 @@ class TrackerOptions:
             track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
             hand_finder=HandFinderOptions(tip_front_m=0.0, torso_clothes=False),
-            body=BodyOptions.paper(), name="paper")
+            coarse_face_kinds=(), body=BodyOptions.paper(), name="paper")
 
 
 def _box_to_full(box, inv: float) -> tuple[float, float, float, float]:
@@ -785,6 +796,7 @@ class Tracker:
         else:
             regions = [Region(0, 0, self.W, self.H)]
         profile = o.use_profile and (recovering or fg_ready)
+        coarse = fg_ready and self.calibration.kind in o.coarse_face_kinds
         mirror_next = self._mirror_next
         self._mirror_next = False
         if fo.profile_alternate and mirror_next:
@@ -794,7 +806,7 @@ class Tracker:
             flips = (False,) if fo.profile_alternate else (False, True)
         dets = self.face.process_regions(col, regions, fg_full if fg_ready else None,
                                          use_profile=profile, parts=parts,
-                                         profile_flips=flips)
+                                         profile_flips=flips, coarse=coarse)
         # profile_alternate: a search whose frontal and as-is profile cascades found nothing
         # leaves the mirrored profile search to the next one (the same work as both on one
         # frame, but no frame pays for both)
@@ -813,7 +825,8 @@ class Tracker:
             # sweater's chest): the profile cascade, skipped where it fired, is tried now
             dets = vet(self.face.process_regions(col, regions, fg_full if fg_ready else None,
                                                  use_profile=True, parts=parts,
-                                                 profile_flips=flips, use_frontal=False))
+                                                 profile_flips=flips, use_frontal=False,
+                                                 coarse=coarse))
         if not dets:
             self._pending = []
             self._idle_thumb = thumb

@@ -227,8 +227,11 @@ def test_a_face_box_on_the_neck_and_chest_does_not_start_the_head():
                 and abs(h.uv[1] - (y + hh / 2)) < max(w, hh) / 2
         return hits / max(scored, 1)
 
-    o = TrackerOptions()
+    # the plain acquisition search: the coarse one (RGB-D's default, coarse_face_kinds) finds
+    # the real face before frame 78's box on the neck, so that box never comes first
+    o = replace(TrackerOptions(), coarse_face_kinds=())
     assert on_head(o) >= 0.95
+    assert on_head(TrackerOptions()) >= 0.95
     # the old margin, and the head's top check off (HeadBoxOptions.top_check_every: the box
     # on the chest has the person running on above it), tracks the chest
     no_top = replace(o, head_box=replace(o.head_box, top_check_every=0))

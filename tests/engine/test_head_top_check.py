@@ -73,7 +73,10 @@ def _run(walk_in, every):
     """Track the clip with the first face detection replaced by a face-sized box on the chest
     (a pattern on the shirt): the head's distance from the truth in head widths, per frame."""
     cal, frames, gt = walk_in
-    o = TrackerOptions()
+    # the plain acquisition search (coarse_face_kinds=()): its first detection, replaced here,
+    # comes 28 frames before the person faces the camera (the coarse one finds a turned face
+    # sooner, and the check's search above the box needs the face frontal or in profile)
+    o = replace(TrackerOptions(), coarse_face_kinds=())
     o = replace(o, head_box=replace(o.head_box, top_check_every=every))
     tr = Tracker(cal, o, seed=0)
     real = tr._start_head

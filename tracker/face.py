@@ -99,8 +99,9 @@ class FaceOptions:
             raise ValueError("FaceOptions.detect_min_px must be >= 24 (the cascade's window)")
         if self.coarse_scale_factor is not None and not self.coarse_scale_factor > 1.0:
             raise ValueError("FaceOptions.coarse_scale_factor must be > 1 (or None: off)")
-        if self.refine_pad < 0 or self.refine_ratio < 1:
-            raise ValueError("FaceOptions: refine_pad >= 0 and refine_ratio >= 1")
+        if self.refine_pad < 0 or self.refine_ratio < 1 or self.coarse_min_neighbors < 0:
+            raise ValueError("FaceOptions: refine_pad >= 0, refine_ratio >= 1 and "
+                             "coarse_min_neighbors >= 0")
 
 
 @dataclass(frozen=True)
@@ -334,12 +335,12 @@ class FaceDetector:
             r = cascade.detectMultiScale(grey, scaleFactor=sf, minNeighbors=o.min_neighbors,
                                          minSize=(mn, mn), maxSize=(mx, mx))
             return list(r) if len(r) else []
-        coarse = cascade.detectMultiScale(grey, scaleFactor=csf,
-                                          minNeighbors=o.coarse_min_neighbors,
-                                          minSize=(mn, mn), maxSize=(mx, mx))
+        hits = cascade.detectMultiScale(grey, scaleFactor=csf,
+                                        minNeighbors=o.coarse_min_neighbors,
+                                        minSize=(mn, mn), maxSize=(mx, mx))
         out: list = []
         H, W = grey.shape[:2]
-        for cx, cy, cw, ch in (coarse if len(coarse) else []):
+        for cx, cy, cw, ch in (hits if len(hits) else []):
             pad = int(math.ceil(o.refine_pad * max(cw, ch)))
             x0, y0 = max(0, int(cx) - pad), max(0, int(cy) - pad)
             x1, y1 = min(W, int(cx + cw) + pad), min(H, int(cy + ch) + pad)

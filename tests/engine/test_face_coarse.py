@@ -102,7 +102,8 @@ def test_off_or_not_asked_for_is_the_plain_search(photos):
 
 
 def test_options_validate():
-    for bad in (dict(coarse_scale_factor=1.0), dict(refine_pad=-0.1), dict(refine_ratio=0.9)):
+    for bad in (dict(coarse_scale_factor=1.0), dict(refine_pad=-0.1), dict(refine_ratio=0.9),
+                dict(coarse_min_neighbors=-1)):
         with pytest.raises(ValueError):
             FaceOptions(**bad)
     with pytest.raises(ConfigError):

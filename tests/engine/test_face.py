@@ -1,24 +1,14 @@
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
 
 from tracker.face import FaceDetector, FaceOptions, Region, search_regions
 
-
-@pytest.fixture(scope="module")
-def photos(shared_data) -> Path:
-    return shared_data / "face_video_and_photos_face_recognition"
-
-
-def _fit(img, width=640):
-    s = width / img.shape[1]
-    return cv2.resize(img, (width, int(round(img.shape[0] * s))), interpolation=cv2.INTER_AREA)
+from ._photos import fit, photos  # noqa: F401 (photos: a fixture)
 
 
 def test_finds_the_face_in_a_portrait(photos):
-    img = _fit(cv2.imread(str(photos / "obama.jpg")))
+    img = fit(cv2.imread(str(photos / "obama.jpg")))
     det = FaceDetector().process(img)
     assert 1 <= len(det) <= 2  # the face, largest first (a small false positive may follow)
     assert det[0].box[2] > 2.5 * max([d.box[2] for d in det[1:]], default=0)
@@ -28,7 +18,7 @@ def test_finds_the_face_in_a_portrait(photos):
 
 
 def test_two_people_and_largest_first(photos):
-    img = _fit(cv2.imread(str(photos / "two_people.jpg")))
+    img = fit(cv2.imread(str(photos / "two_people.jpg")))
     det = FaceDetector().process(img)
     assert len(det) == 2
     assert det[0].box[2] * det[0].box[3] >= det[1].box[2] * det[1].box[3]
@@ -36,7 +26,7 @@ def test_two_people_and_largest_first(photos):
 
 
 def test_foreground_and_roi_restrict_detection(photos):
-    img = _fit(cv2.imread(str(photos / "two_people.jpg")))
+    img = fit(cv2.imread(str(photos / "two_people.jpg")))
     fd = FaceDetector()
     both = fd.process(img)
     assert fd.process(img, foreground=np.zeros(img.shape[:2], bool)) == []
@@ -106,7 +96,7 @@ def test_search_regions_skip_blobs_too_small_for_a_face_and_empty_masks():
 
 
 def test_regions_find_the_face_only_where_and_at_the_sizes_they_allow(photos):
-    img = _fit(cv2.imread(str(photos / "obama.jpg")))
+    img = fit(cv2.imread(str(photos / "obama.jpg")))
     fd = FaceDetector()
     (ref,) = fd.process(img)[:1]
     x, y, w, h = ref.box

@@ -4,7 +4,6 @@ hit; the tracker uses it for the acquisition's searches on the foreground of the
 ``TrackerOptions.coarse_face_kinds``."""
 
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -15,16 +14,7 @@ from tracker.face import FaceDetector, FaceOptions, Region
 from tracker.pipeline import Tracker, TrackerOptions
 
 from ._clips import studio_clip
-
-
-@pytest.fixture(scope="module")
-def photos(shared_data) -> Path:
-    return shared_data / "face_video_and_photos_face_recognition"
-
-
-def _fit(img, width=640):
-    s = width / img.shape[1]
-    return cv2.resize(img, (width, int(round(img.shape[0] * s))), interpolation=cv2.INTER_AREA)
+from ._photos import fit, photos  # noqa: F401 (photos: a fixture)
 
 
 class _Spy:
@@ -44,7 +34,7 @@ def _whole(img):
 
 @pytest.mark.parametrize("name,faces", [("obama.jpg", 1), ("two_people.jpg", 2)])
 def test_coarse_to_fine_finds_the_faces_the_fine_search_finds(photos, name, faces):
-    img = _fit(cv2.imread(str(photos / name)))
+    img = fit(cv2.imread(str(photos / name)))
     det = FaceDetector()
     fine = det.process_regions(img, _whole(img))
     coarse = det.process_regions(img, _whole(img), coarse=True)
@@ -57,7 +47,7 @@ def test_coarse_to_fine_finds_the_faces_the_fine_search_finds(photos, name, face
 
 
 def test_the_fine_step_runs_only_in_a_window_round_each_coarse_hit(photos):
-    img = _fit(cv2.imread(str(photos / "obama.jpg")))
+    img = fit(cv2.imread(str(photos / "obama.jpg")))
     det = FaceDetector()
     o = det.options
     grey = cv2.equalizeHist(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY))
@@ -92,7 +82,7 @@ def test_a_fruitless_search_runs_the_coarse_step_alone():
 
 
 def test_off_or_not_asked_for_is_the_plain_search(photos):
-    img = _fit(cv2.imread(str(photos / "two_people.jpg")))
+    img = fit(cv2.imread(str(photos / "two_people.jpg")))
     plain = FaceDetector().process_regions(img, _whole(img))
     for det, coarse in ((FaceDetector(), False),
                         (FaceDetector(FaceOptions(coarse_scale_factor=None)), True)):

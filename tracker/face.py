@@ -80,6 +80,8 @@ class FaceOptions:
     coarse_min_neighbors: int = 1
     refine_pad: float = 0.5
     refine_ratio: float = 1.3
+    #: a coarse hit that the fine step in its window does not confirm stands as found
+    coarse_keep_unconfirmed: bool = True
 
     def __post_init__(self) -> None:
         if self.detect_width < 64:
@@ -354,7 +356,7 @@ class FaceDetector:
             # to process_regions' suppression, where the larger box wins as in a plain search)
             if len(fine):
                 out += [np.array([b[0] + x0, b[1] + y0, b[2], b[3]], float) for b in fine]
-            else:
+            elif o.coarse_keep_unconfirmed:
                 out.append(np.array([cx, cy, cw, ch], float))  # the coarse hit stands
         return out
 

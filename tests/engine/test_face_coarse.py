@@ -126,3 +126,25 @@ def test_tracker_asks_for_it_on_the_foreground_searches_of_its_kinds(walk_in, ki
     assert not any(c for fg, c in calls if not fg)  # before a background: the full search
     if kinds:  # the walking-in face is found (frame 80 of the clip; the plain search: later)
         assert "tracking" in states or "initialising" in states
+
+
+class _CoarseOnly:
+    """A cascade that fires at the coarse step only: one box, never confirmed by the fine one."""
+
+    def __init__(self, coarse_step):
+        self.coarse_step, self.steps = coarse_step, []
+
+    def detectMultiScale(self, grey, **kw):
+        self.steps.append(kw["scaleFactor"])
+        return np.array([[40, 30, 60, 60]]) if kw["scaleFactor"] == self.coarse_step else ()
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_an_unconfirmed_coarse_hit_stands_only_when_the_options_keep_it(keep):
+    det = FaceDetector(FaceOptions(coarse_keep_unconfirmed=keep))
+    o = det.options
+    det._frontal = _CoarseOnly(o.coarse_scale_factor)
+    grey = np.zeros((240, 320), np.uint8)
+    boxes = det._detect(det._frontal, grey, o.scale_factor, 24, 160, coarse=True)
+    assert det._frontal.steps == [o.coarse_scale_factor, o.scale_factor]  # the window was tried
+    assert [tuple(b) for b in boxes] == ([(40.0, 30.0, 60.0, 60.0)] if keep else [])

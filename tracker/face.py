@@ -330,7 +330,8 @@ class FaceDetector:
     def _detect(self, cascade, grey: np.ndarray, sf: float, mn: int, mx: int,
                 coarse: bool) -> list:
         """The cascade's boxes (x, y, w, h) in ``grey`` for sizes ``mn``..``mx`` at pyramid
-        step ``sf``, coarse to fine when the options say so (``coarse_scale_factor``)."""
+        step ``sf``, coarse to fine when ``coarse`` and the options' ``coarse_scale_factor`` is
+        coarser than ``sf`` (else the plain search)."""
         o = self.options
         csf = o.coarse_scale_factor
         if not coarse or csf is None or csf <= sf:

@@ -171,9 +171,9 @@ class TrackerOptions:
     #: ``coarse_scale_factor``) for these sources. Measured session 9 over three seeds, every
     #: scenario (docs/benchmarks.md, "Session 9"): RGB-D finds the walking-in face earlier
     #: (worst acquisition 34 -> 24 frames, head >= 98 % on two more rows, mean head +0.43
-    #: points, hands -1.05) and its face stage costs 1.63 -> 0.96 ms a frame on `calm`;
-    #: stereo's noisier silhouettes let the extra chances start a head on a bare chest
-    #: (`skin` seed 0: head 98.3 -> 29.4 %), so stereo keeps the full search
+    #: points, hands -1.05) and `bench speed --kind rgbd`'s mean face stage is 1.70 -> 0.86
+    #: ms; stereo's noisier silhouettes let the extra chances start a head on a bare
+    #: shoulder (`skin` seed 0: head 98.3 -> 29.4 %), so stereo keeps the full search
     coarse_face_kinds: tuple[str, ...] = ("rgbd",)
     #: a held hand (hold_frames) is reported only while this share of its box is foreground
     #: (the real Kinect person turning round: a hand held for 14 frames on the room; 0: off)

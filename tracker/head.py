@@ -116,6 +116,10 @@ class HeadBoxOptions:
     #: top_check_sizes times the tracked face's width
     top_check_pad: float = 1.2
     top_check_sizes: tuple[float, float] = (0.6, 1.6)
+    #: ...and when nothing runs on above the box itself, the runs above it shifted this many
+    #: box widths to either side: a box on a shoulder has the neck and head running up beside
+    #: it, not above it (0: only above)
+    top_check_side: float = 1.0
     # ---- depth support (with depth): a head particle loses up to support_weight of its
     # weight by the share of its box's depth samples that are not at the head's depth
     # (within support_gate_m): a box half on the wall is not on the head even where the
@@ -168,11 +172,12 @@ class HeadBoxOptions:
         if not 0 < self.recheck_sizes[0] < 1 < self.recheck_sizes[1]:
             raise ValueError("HeadBoxOptions.recheck_sizes: (lo < 1 < hi)")
         if self.top_check_every < 0 or self.top_check_heads <= 0 or self.top_check_band_m <= 0 \
-                or self.top_check_pad <= 0 or not 0 < self.top_check_sizes[0] < 1 \
+                or self.top_check_pad <= 0 or self.top_check_side < 0 \
+                or not 0 < self.top_check_sizes[0] < 1 \
                 < self.top_check_sizes[1]:
             raise ValueError("HeadBoxOptions: top_check_every >= 0 (0: never), "
                              "top_check_heads, top_check_band_m, top_check_pad > 0, "
-                             "top_check_sizes (lo < 1 < hi)")
+                             "top_check_side >= 0, top_check_sizes (lo < 1 < hi)")
 
 
 def head_box_from_face(box, profile: bool, options: HeadBoxOptions, z: float | None = None,

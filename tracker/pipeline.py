@@ -896,11 +896,18 @@ class Tracker:
         if b is None:
             return
         x, y, w, h = b
+        cx = x + w / 2
         run = foreground_above(fg_w, depth_w, st.depth, b, hb.top_check_band_m)
+        if run <= hb.top_check_heads * h and hb.top_check_side > 0:
+            # a box on a shoulder: the neck and head run up beside it
+            side = [(foreground_above(fg_w, depth_w, st.depth, (x + k * w, y, w, h),
+                                      hb.top_check_band_m), k)
+                    for k in (-hb.top_check_side, hb.top_check_side)]
+            run, k = max(side)
+            cx += k * w
         if run <= hb.top_check_heads * h:
             return
         inv = 1.0 / self.scale
-        cx = x + w / 2
         fw = w / o.head_box_w * inv  # the tracked face's width, full pixels
         lo, hi = hb.top_check_sizes
         reg = Region(int(max(0, (cx - hb.top_check_pad * w) * inv)),

@@ -53,6 +53,8 @@ def test_options_are_validated():
         HeadBoxOptions(top_check_sizes=(1.2, 1.6))
     with pytest.raises(ValueError):
         HeadBoxOptions(top_check_heads=0)
+    with pytest.raises(ValueError):
+        HeadBoxOptions(top_check_side=-1.0)
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +127,41 @@ def test_a_head_started_on_the_chest_moves_to_the_face_above(walk_in):
     late = start + 10 * every
     assert len(on) - late > 20
     assert np.all(on[late:] < 0.25)
+
+
+def _shoulder_check(side):
+    """The regions a top check searches for a head box on the shoulder of ``_person`` (head
+    columns 40-59 over a neck of 45-54, torso 20-79 from row 36): the box's own columns have
+    nothing of the person above them but the torso's top rows, the head rises beside it."""
+    from tracker.calib import Calibration
+    from tracker.target import TargetState
+
+    m, d = _person(H=240, W=320)  # (the tracker's working size for 640x480)
+    m[:, 100:] = False
+    d[:, 100:] = 2.5
+    cal = Calibration.from_fov("rgbd", 640, 480, 60.0, depth_scale=0.001)
+    o = TrackerOptions()
+    o = replace(o, head_box=replace(o.head_box, top_check_side=side))
+    tr = Tracker(cal, o, seed=0)
+    assert tr.scale == 0.5 and m.shape == (tr.wh, tr.ww)
+    # on the left shoulder (columns 26-41, top edge at row 40), the neck (45-54) one box width
+    # to its right
+    n = tr.options.head.n_particles
+    est = np.array([34.0, 50.0, 1.0, 1.0, 0.0, 0.0])
+    tr.head.state = TargetState(np.tile(est, (n, 1)), np.full(n, 1.0 / n), np.array([8.0, 10.0]),
+                                np.ones(4), np.ones(4), np.ones(4), 1.0, est, depth0=1.0)
+    tr.head.state.age = 0
+    searched = []
+    tr.face.process_regions = lambda col, regions, *a, **k: searched.extend(regions) or []
+    col = np.zeros((480, 640, 3), np.uint8)
+    tr._top_check(col, None, None, d, None, m)
+    return searched
+
+
+def test_a_box_on_a_shoulder_has_the_head_searched_beside_it():
+    # off: nothing runs on above the box's own columns, so there is no search
+    assert _shoulder_check(0.0) == []
+    # on: the head's columns, one box width to the side, are searched (full-size pixels)
+    (reg,) = _shoulder_check(HeadBoxOptions().top_check_side)
+    assert reg.x0 < 2 * 40 and reg.x1 > 2 * 60  # the head's columns 40-59
+    assert reg.y0 <= 2 * 10 and reg.y1 <= 2 * 46  # from above the head to the box's top

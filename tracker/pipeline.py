@@ -74,6 +74,17 @@ class TrackerOptions:
     recover_roi: float = 3.0  # re-detection window around the last head, in head sizes
     use_profile: bool = True  # try the profile cascade while recovering
     hand_size: float = 0.45  # hand box half-side, as a fraction of the face box width
+    # the palm's centre (HandFinder.palm: its crop, core and gate) is looked for round a box
+    # of at least this many hand half-sides (hand_size face widths), whatever the hand
+    # tracker's own box: that one shrinks inside a hand's skin to its smallest scale (a box
+    # wholly of skin matches the skin histogram best; the studio: median 0.5-0.58 of
+    # hand_size, the true hand 1.0-1.3), and the palm's gate shrank with it (RGB-D
+    # `gestures` seed 7 left hand: the palm point taken on 16 % of its correct frames, the
+    # reported point 11 px past the palm towards the fingers). Only for palm_min_half_kinds:
+    # on stereo's and one camera's blobbier skin the larger window lost hand frames
+    # (docs/tracker.md Hands, session 10); 0 off
+    palm_min_half: float = 1.0
+    palm_min_half_kinds: tuple[str, ...] = ("rgbd",)
     find_hands_every: int = 1
     merge_frames: int = 12
     swap_frames: int = 30  # hands crossed this long were named the wrong way round
@@ -197,6 +208,11 @@ class TrackerOptions:
                               "recover_frames must be >= 1")
         if not 0 < self.hand_size < 2:
             raise ConfigError("tracker options: hand_size must lie in (0, 2)")
+        if not self.palm_min_half >= 0:
+            raise ConfigError("tracker options: palm_min_half must be >= 0")
+        if not set(self.palm_min_half_kinds) <= {"rgbd", "stereo", "mono"}:
+            raise ConfigError("tracker options: palm_min_half_kinds among 'rgbd', 'stereo', "
+                              "'mono'")
         if self.hold_frames < 0 or not 0 <= self.hold_confidence <= 1:
             raise ConfigError("tracker options: hold_frames >= 0, hold_confidence in [0, 1]")
         if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
@@ -1274,7 +1290,10 @@ class Tracker:
             trk.process(bins, depth_w, penalty)
             self._last_hand[name] = tuple(trk.state.estimate[:2])
             b = trk.box()
-            self._palm[name] = self.finder.palm(self._last_hand[name], max(b[2], b[3]) / 2)
+            floor = (o.palm_min_half * half
+                     if self.calibration.kind in o.palm_min_half_kinds else 0.0)
+            self._palm[name] = self.finder.palm(self._last_hand[name],
+                                                max(max(b[2], b[3]) / 2, floor))
             if self.finder.last_mask is not None:
                 if self._skin_share(trk) >= o.hand_min_skin:
                     st = trk.state

@@ -156,6 +156,15 @@ class TrackerOptions:
     head_top_rows: tuple[float, float] = (1.15, 1.3)
     skin_refresh: int = 0  # frames between re-learning the skin colours from the face (0: never)
     skin_refresh_min: float = 0.7  # ...while the head matches at least this well
+    #: the skin colours are also re-learned from the tracked face (on a frame the head
+    #: tracker counts as no miss: its colour score under the new light stays below
+    #: skin_refresh_min, the reference being the old light's) when the light has changed
+    #: since they were learned: the mean colour
+    #: of the working image's pixels outside the foreground (the room) moved by more than this
+    #: factor in some channel (|log ratio| > log(1 + this)); the reference is then the new
+    #: light. A light going off or a lamp coming on shifts the hands' colours out of the face's
+    #: old Gaussian (studio `lights`: the right hand lost for 47 frames); 0: off
+    skin_relearn_light: float = 0.15
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
     bright_frame: float = 247.0  # above which likewise
@@ -208,6 +217,8 @@ class TrackerOptions:
                               "recover_frames must be >= 1")
         if not 0 < self.hand_size < 2:
             raise ConfigError("tracker options: hand_size must lie in (0, 2)")
+        if not self.skin_relearn_light >= 0:
+            raise ConfigError("tracker options: skin_relearn_light must be >= 0")
         if not self.palm_min_half >= 0:
             raise ConfigError("tracker options: palm_min_half must be >= 0")
         if not set(self.palm_min_half_kinds) <= {"rgbd", "stereo", "mono"}:
@@ -249,7 +260,8 @@ class TrackerOptions:
             head=head_options(**paper_target),
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
-            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, hand_min_changed=0.0,
+            tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, skin_relearn_light=0.0,
+            hand_min_changed=0.0,
             track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
             hand_finder=HandFinderOptions(tip_front_m=0.0, torso_clothes=False),
@@ -415,6 +427,8 @@ class Tracker:
         self._merge = {h: 0 for h in HANDS}
         self._notip = {h: 0 for h in HANDS}
         self._good: dict[str, tuple | None] = {h: None for h in HANDS}  # last place on skin
+        self._skin_light = None  # the room's lattice samples when the skin was learned
+        self.skin_relearned = 0  # re-learnings of the skin colours after a change of light
         self._held = {h: 0 for h in HANDS}  # frames since then
         self._palm: dict[str, tuple[float, float] | None] = {h: None for h in HANDS}
         self._crossed = 0
@@ -606,6 +620,8 @@ class Tracker:
         if (self.head.active and o.skin_refresh > 0 and self._frames % o.skin_refresh == 0
                 and self.head.state.score >= o.skin_refresh_min):
             self._refresh_skin(col)
+        if self.head.active and self.skin is not None and o.skin_relearn_light > 0:
+            self._relearn_on_light(col, small, fg_w)
         if self.head.active and self._skin_lut is not None:
             cal, k = self.calibration, self.scale
             skin = self.finder.skin_mask(self._skin_lut, index, fg_w, self._face_box(), depth_w,
@@ -1103,6 +1119,7 @@ class Tracker:
         self.skin = SkinModel.from_face(col, det.box, self.options.skin)
         self._skin_lut = (None if self.skin is None
                           else self.skin.lut(self.options.histogram.lut_bits))
+        self._skin_light = None  # the light the colours were learned in: read next frame
         self._pending = []
         self.status = Status.INITIALISING
         self.finder.reset()  # a new person: new clothes
@@ -1179,6 +1196,49 @@ class Tracker:
     def _hand_half(self) -> float:
         b = self._face_box()
         return self.options.hand_size * (b[2] if b is not None else 20.0)
+
+    #: lattice step (working pixels) of the room samples that tell a change of light
+    _LIGHT_STEP = 4
+
+    def _room_samples(self, small: np.ndarray, fg_w: np.ndarray | None):
+        """(colours (N, 3) float32, room mask (N,)) of the working image on a lattice, the
+        room being the pixels outside the foreground that are neither dark nor saturated;
+        ``None`` without a foreground."""
+        if fg_w is None or fg_w.shape != small.shape[:2]:
+            return None
+        k = self._LIGHT_STEP
+        c = small[::k, ::k].reshape(-1, 3).astype(np.float32)
+        ok = ~fg_w[::k, ::k].reshape(-1) & np.all((c > 12) & (c < 243), axis=1)
+        return c, ok
+
+    def _relearn_on_light(self, col: np.ndarray, small: np.ndarray,
+                          fg_w: np.ndarray | None) -> None:
+        """Re-learn the skin colours from the face when the room's light has changed by more
+        than ``skin_relearn_light`` since they were learned: the median ratio, per channel, of
+        the room's colours now to their colours then, over the lattice samples that were room
+        both times (a pixel against itself, so what the foreground happens to cover does not
+        move it; people and things moving are foreground or outvoted)."""
+        o = self.options
+        now = self._room_samples(small, fg_w)
+        if now is None:
+            return
+        if self._skin_light is None:
+            self._skin_light = now
+            return
+        (c0, ok0), (c1, ok1) = self._skin_light, now
+        both = ok0 & ok1
+        if int(both.sum()) < 100 or c0.shape != c1.shape:
+            return
+        ratio = np.median(np.log(c1[both] / c0[both]), axis=0)
+        if float(np.abs(ratio).max()) <= math.log1p(o.skin_relearn_light):
+            return
+        if self.head.state.misses:
+            return  # the head tracker itself doubts its box: keep the colours for now
+        old = self.skin
+        self._refresh_skin(col)
+        if self.skin is not old:
+            self._skin_light = now
+            self.skin_relearned += 1
 
     def _refresh_skin(self, col: np.ndarray) -> None:
         """Re-learn the skin colours from the tracked face (lighting and white balance drift)."""

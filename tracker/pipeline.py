@@ -1197,8 +1197,9 @@ class Tracker:
         b = self._face_box()
         return self.options.hand_size * (b[2] if b is not None else 20.0)
 
-    #: lattice step (working pixels) of the room samples that tell a change of light
-    _LIGHT_STEP = 4
+    #: lattice step (working pixels) of the room samples that tell a change of light (8: 1200
+    #: samples at 320x240, 0.1 ms a frame; 4 cost 0.4 ms)
+    _LIGHT_STEP = 8
 
     def _room_samples(self, small: np.ndarray, fg_w: np.ndarray | None):
         """(colours (N, 3) float32, room mask (N,)) of the working image on a lattice, the
@@ -1207,14 +1208,16 @@ class Tracker:
         if fg_w is None or fg_w.shape != small.shape[:2]:
             return None
         k = self._LIGHT_STEP
-        c = small[::k, ::k].reshape(-1, 3).astype(np.float32)
-        ok = ~fg_w[::k, ::k].reshape(-1) & np.all((c > 12) & (c < 243), axis=1)
-        return c, ok
+        lat = np.ascontiguousarray(small[k // 2::k, k // 2::k])
+        ok = cv2.inRange(lat, (13, 13, 13), (242, 242, 242)) > 0
+        ok &= ~fg_w[k // 2::k, k // 2::k]
+        return lat.reshape(-1, 3).astype(np.float32), ok.reshape(-1)
 
     def _relearn_on_light(self, col: np.ndarray, small: np.ndarray,
                           fg_w: np.ndarray | None) -> None:
         """Re-learn the skin colours from the face when the room's light has changed by more
-        than ``skin_relearn_light`` since they were learned: the median ratio, per channel, of
+        than the factor 1 + ``skin_relearn_light`` (either way) since they were learned: the
+        median ratio, per channel, of
         the room's colours now to their colours then, over the lattice samples that were room
         both times (a pixel against itself, so what the foreground happens to cover does not
         move it; people and things moving are foreground or outvoted)."""
@@ -1229,8 +1232,10 @@ class Tracker:
         both = ok0 & ok1
         if int(both.sum()) < 100 or c0.shape != c1.shape:
             return
-        ratio = np.median(np.log(c1[both] / c0[both]), axis=0)
-        if float(np.abs(ratio).max()) <= math.log1p(o.skin_relearn_light):
+        r = c1[both] / c0[both]  # (the samples are over 12: no 0)
+        ratio = np.partition(r, r.shape[0] // 2, axis=0)[r.shape[0] // 2]  # the median
+        lim = 1.0 + o.skin_relearn_light
+        if float(ratio.max()) <= lim and float(ratio.min()) >= 1.0 / lim:
             return
         if self.head.state.misses:
             return  # the head tracker itself doubts its box: keep the colours for now

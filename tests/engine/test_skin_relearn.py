@@ -63,6 +63,7 @@ def _run(cal, frames, options):
     return at, np.array(face), np.array(skin)
 
 
+@pytest.mark.slow
 def test_the_skin_is_not_relearned_while_the_light_stays(clip):
     cal, frames = clip
     at, face, _ = _run(cal, frames, TrackerOptions())
@@ -70,6 +71,7 @@ def test_the_skin_is_not_relearned_while_the_light_stays(clip):
     assert np.nanmedian(face[10:]) > 0.7  # the face fits its own colours
 
 
+@pytest.mark.slow
 def test_a_change_of_light_has_the_skin_relearned_from_the_face(clip):
     cal, frames = clip
     relit = _relit(frames)
@@ -110,9 +112,10 @@ def _bare_tracker(cal):
     return tr
 
 
-def test_the_light_is_read_pixel_against_pixel_not_from_what_the_foreground_leaves(clip):
-    cal, _ = clip
-    tr = _bare_tracker(cal)
+def test_the_light_is_read_pixel_against_pixel_not_from_what_the_foreground_leaves():
+    from tracker.synth import SyntheticSource
+
+    tr = _bare_tracker(SyntheticSource("calm", kind="rgbd", frames=1, seed=0).calibration)
     rng = np.random.default_rng(3)
     h, w = 240, 320
     room = rng.integers(30, 90, (h, w, 3)).astype(np.uint8)

@@ -69,6 +69,12 @@ class TrackerOptions:
     confirm_detections: int = 2  # consecutive agreeing detections that start the head
     confirm_detections_mono: int = 4  # the same without depth (no background yet)
     alive_change: float = 2.0  # grey levels a 16x16 face crop must change by (no background yet)
+    #: when several faces pass the acquisition's tests, one whose core is of the skin's hues
+    #: (FaceDetector.skin_share) less than this times the best one's is no face: a bookshelf
+    #: that Haar takes for a 160 px face beside a person's 44 px one (its core's median hue
+    #: passes, but only 57 % of it is skin, against 100 %; the larger was started: one camera,
+    #: `calm` present from frame 0, seed 7, head 57.5 %); 0: off
+    face_skin_compete: float = 0.7
     min_foreground_frac: float = 0.01  # of the image: less foreground means nobody is there
     recover_frames: int = 20
     recover_roi: float = 3.0  # re-detection window around the last head, in head sizes
@@ -217,6 +223,8 @@ class TrackerOptions:
                               "recover_frames must be >= 1")
         if not 0 < self.hand_size < 2:
             raise ConfigError("tracker options: hand_size must lie in (0, 2)")
+        if not 0 <= self.face_skin_compete <= 1:
+            raise ConfigError("tracker options: face_skin_compete lies in [0, 1]")
         if not self.skin_relearn_light >= 0:
             raise ConfigError("tracker options: skin_relearn_light must be >= 0")
         if not self.palm_min_half >= 0:
@@ -261,6 +269,7 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, skin_relearn_light=0.0,
+            face_skin_compete=0.0,
             hand_min_changed=0.0,
             track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
@@ -863,6 +872,9 @@ class Tracker:
             self._pending = []
             self._idle_thumb = thumb
             return
+        if len(dets) > 1 and o.face_skin_compete > 0:
+            shares = [self.face.skin_share(col, d.box) for d in dets]
+            dets = [d for d, sh in zip(dets, shares) if sh >= o.face_skin_compete * max(shares)]
         # one person: prefer the face nearest the last head (while recovering), else largest
         if recovering:
             lx, ly, lw, lh = _box_to_full(self._last_head, inv)

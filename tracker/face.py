@@ -361,37 +361,38 @@ class FaceDetector:
                 out.append(np.array([cx, cy, cw, ch], float))  # the coarse hit stands
         return out
 
-    def skin_share(self, bgr: np.ndarray, box) -> float:
-        """Share of the pixels of ``box``'s core (its central 40 % each way) whose hue and
-        saturation lie in the skin sector (``skin_hue``, ``skin_saturation``)."""
+    @staticmethod
+    def _core_hue_sat(bgr: np.ndarray, box) -> tuple[np.ndarray, np.ndarray] | None:
+        """(hue as a signed fraction of the circle, saturation) of the pixels of ``box``'s core
+        (its central 40 % each way), or ``None`` when the core lies outside the image."""
         from .color import bgr_to_hsi
 
-        o = self.options
         x, y, w, h = box
         H, W = bgr.shape[:2]
         core = bgr[int(max(0, y + h * 0.3)):int(min(H, y + h * 0.7)),
                    int(max(0, x + w * 0.3)):int(min(W, x + w * 0.7))]
         if core.size == 0:
-            return 0.0
+            return None
         hsi = bgr_to_hsi(core).reshape(-1, 3)
-        hue = ((hsi[:, 0] + 0.5) % 1.0) - 0.5
-        sat = hsi[:, 1]
+        return ((hsi[:, 0] + 0.5) % 1.0) - 0.5, hsi[:, 1]
+
+    def skin_share(self, bgr: np.ndarray, box) -> float:
+        """Share of the pixels of ``box``'s core whose hue and saturation lie in the skin
+        sector (``skin_hue``, ``skin_saturation``)."""
+        o = self.options
+        hs = self._core_hue_sat(bgr, box)
+        if hs is None:
+            return 0.0
+        hue, sat = hs
         return float(np.mean((hue >= o.skin_hue[0]) & (hue <= o.skin_hue[1])
                              & (sat >= o.skin_saturation[0]) & (sat <= o.skin_saturation[1])))
 
     def _skin_coloured(self, bgr: np.ndarray, box) -> bool:
-        from .color import bgr_to_hsi
-
         o = self.options
-        x, y, w, h = box
-        H, W = bgr.shape[:2]
-        core = bgr[int(max(0, y + h * 0.3)):int(min(H, y + h * 0.7)),
-                   int(max(0, x + w * 0.3)):int(min(W, x + w * 0.7))]
-        if core.size == 0:
+        hs = self._core_hue_sat(bgr, box)
+        if hs is None:
             return False
-        hsi = bgr_to_hsi(core).reshape(-1, 3)
-        hue = float(np.median(((hsi[:, 0] + 0.5) % 1.0) - 0.5))
-        sat = float(np.median(hsi[:, 1]))
+        hue, sat = float(np.median(hs[0])), float(np.median(hs[1]))
         return (o.skin_hue[0] <= hue <= o.skin_hue[1]
                 and o.skin_saturation[0] <= sat <= o.skin_saturation[1])
 

@@ -165,11 +165,11 @@ class TrackerOptions:
     #: the skin colours are also re-learned from the tracked face (on a frame the head
     #: tracker counts as no miss: its colour score under the new light stays below
     #: skin_refresh_min, the reference being the old light's) when the light has changed
-    #: since they were learned: the mean colour
-    #: of the working image's pixels outside the foreground (the room) moved by more than this
-    #: factor in some channel (|log ratio| > log(1 + this)); the reference is then the new
-    #: light. A light going off or a lamp coming on shifts the hands' colours out of the face's
-    #: old Gaussian (studio `lights`: the right hand lost for 47 frames); 0: off
+    #: since they were learned: the median ratio, per channel, of the room's colours now to
+    #: their colours then (lattice samples outside the foreground both times, a pixel against
+    #: itself) is beyond 1 + this either way; the new light is then the reference. A light
+    #: going off or a lamp coming on moves the hands' colours out of the face's old Gaussian
+    #: (studio `lights`: the right hand lost for 47 frames); 0: off
     skin_relearn_light: float = 0.15
     cut_correlation: float = 0.5  # consecutive thumbnails correlating less: a shot cut
     dark_frame: float = 8.0  # mean grey level below which a frame is unusable
@@ -269,8 +269,7 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, skin_relearn_light=0.0,
-            face_skin_compete=0.0,
-            hand_min_changed=0.0,
+            face_skin_compete=0.0, hand_min_changed=0.0,
             track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
             hand_finder=HandFinderOptions(tip_front_m=0.0, torso_clothes=False),
@@ -1229,10 +1228,10 @@ class Tracker:
                           fg_w: np.ndarray | None) -> None:
         """Re-learn the skin colours from the face when the room's light has changed by more
         than the factor 1 + ``skin_relearn_light`` (either way) since they were learned: the
-        median ratio, per channel, of
-        the room's colours now to their colours then, over the lattice samples that were room
-        both times (a pixel against itself, so what the foreground happens to cover does not
-        move it; people and things moving are foreground or outvoted)."""
+        median ratio, per channel, of the room's colours now to their colours then, over the
+        lattice samples that were room both times (a pixel against itself, so what the
+        foreground happens to cover does not move it; people and things moving are
+        foreground or outvoted)."""
         o = self.options
         now = self._room_samples(small, fg_w)
         if now is None:

@@ -1209,7 +1209,8 @@ class Tracker:
         return self.options.hand_size * (b[2] if b is not None else 20.0)
 
     #: lattice step (working pixels) of the room samples that tell a change of light (8: 1200
-    #: samples at 320x240, 0.1 ms a frame; 4 cost 0.4 ms)
+    #: samples at 320x240; the skin stage's median in `bench speed`: docs/benchmarks.md,
+    #: session 10)
     _LIGHT_STEP = 8
 
     def _room_samples(self, small: np.ndarray, fg_w: np.ndarray | None):

@@ -17,7 +17,6 @@ from tracker.errors import ConfigError
 from tracker.pipeline import Tracker, TrackerOptions
 
 
-
 def _errors(cal, frames, gt, options):
     """{hand: [(frame, reported px error, true radius)]} and the tracker's box half-sides
     against its expected hand half-side, over the frames where a hand is visible."""

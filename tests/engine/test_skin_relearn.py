@@ -4,8 +4,9 @@
 The skin model is the face's (hue, saturation) Gaussian, learned when the head starts. A light
 going off or a lamp of another colour coming on moves every skin colour out of it; the hands'
 skin then thins out and the trackers lose them (studio `lights`: the right hand lost for 47
-frames). A change of light is read from the room: the mean colour of the pixels outside the
-foreground."""
+frames). A change of light is read from the room, pixel against pixel: the median ratio of
+the colours outside the foreground now to the same pixels' colours when the skin was learned
+(the room's mean colour would move whenever the foreground covers another part of it)."""
 
 from dataclasses import replace
 

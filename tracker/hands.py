@@ -154,6 +154,12 @@ class HandFinderOptions:
     two_hand_gate: float = 1.0
     two_hand_branch: float = 0.7  # a hand's own branch, in hand lengths (arm_ends)
     two_hand_shoulders: bool = False  # ...and only both arms bare up to the shoulders
+    #: ...and only when the two hand points lie at least this many hand lengths apart (two
+    #: ends nearer than that are one hand's: fingers and thumb, or a motion-blurred hand's
+    #: smear). Two touching hands' centres are a hand's width apart, 0.8 of a length; on
+    #: RGB-D `gestures` seed 11 one bare arm gave both hand trackers their start 6 px (0.3
+    #: lengths) apart, and the left hand's tracker held the right hand for the whole clip
+    two_hand_apart: float = 0.5
     # ...and without two such ends no hand point at all (the hands are over each other; off:
     # a tracker wrongly on the other hand's arm then blinded both, cross walk-in; measured
     # over cross RGB-D/stereo seeds 7/11: mean hand 51.5 % on, 55.2 % off)
@@ -296,6 +302,7 @@ class HandFinderOptions:
         if self.palm_grow < 1 or not 0 < self.palm_top <= 1 or self.palm_max_shift <= 0:
             raise ValueError("HandFinderOptions: palm_grow >= 1, palm_top in (0, 1]")
         if self.two_hand_gate < 0 or self.two_hand_branch < 0 or self.arm_reach <= 0 \
+                or self.two_hand_apart < 0 \
                 or self.arm_margin < 0 or not 0 <= self.arm_coherence <= 1 \
                 or self.arm_thin <= 0 \
                 or self.arm_front_m < 0 or not 0 <= self.arm_chest_quantile <= 1 \
@@ -304,8 +311,8 @@ class HandFinderOptions:
                 or self.tip_side_cost < 0 or self.tip_side_apart < 0 \
                 or self.split_depth_m < 0 or self.pair_merge_frames < 0 \
                 or not set(self.split_kinds) <= {"rgbd", "stereo", "mono"}:
-            raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, arm_margin, "
-                             "split_depth_m, pair_merge_frames, cross_one_sided_frames >= 0, "
+            raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, "
+                             "two_hand_apart, arm_margin, split_depth_m, pair_merge_frames, cross_one_sided_frames >= 0, "
                              "arm_reach > 0, split_kinds among 'rgbd', 'stereo', 'mono'")
         if self.tip_front_m < 0 or self.tip_front_ratio < 0 \
                 or not set(self.tip_front_kinds) <= {"rgbd", "stereo"}:
@@ -706,7 +713,8 @@ class HandFinder:
         length = self.options.tip_length * 2 * hand_half
         two = ((lambda p: arm_ends(p, length, shoulders,
                                    min_branch=self.options.two_hand_branch,
-                                   both_shoulders=self.options.two_hand_shoulders))
+                                   both_shoulders=self.options.two_hand_shoulders,
+                                   min_apart=self.options.two_hand_apart))
                if self.options.two_hand_ends else None)
         return region_candidates(clusters, comp, min_size, 2,
                                  lambda p, c: self._tip(p, c, hand_half, shoulders), two)
@@ -755,7 +763,8 @@ class HandFinder:
                     continue
                 ends = arm_ends(pts, length, shoulders,
                                 min_branch=self.options.two_hand_branch,
-                                both_shoulders=self.options.two_hand_shoulders)
+                                both_shoulders=self.options.two_hand_shoulders,
+                                min_apart=self.options.two_hand_apart)
                 if len(ends) >= 2:
                     out.extend(ends)
                     continue
@@ -1141,7 +1150,8 @@ def _on_region(labels: np.ndarray, i: int, point: tuple[float, float], r: float)
 
 def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float, float]],
              max_ends: int = 6, min_branch: float = 0.7, attach: float = 1.5,
-             both_shoulders: bool = False) -> list[tuple[float, float]]:
+             both_shoulders: bool = False,
+             min_apart: float = 0.0) -> list[tuple[float, float]]:
     """The two hands of a skin region made of both bare arms ((M, 2) integer ``points``),
     or ``[]``.
 
@@ -1154,7 +1164,8 @@ def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float
     other ends with the longest own branches (how far along the region an end is from where
     its path parts from the others', the tree's Gromov product), each at least ``min_branch
     * length`` (an elbow's corner of an X is a short bump), each with its hand point: the
-    centroid of the region within ``length`` of the end along the region. ``[]`` without two.
+    centroid of the region within ``length`` of the end along the region. ``[]`` without two,
+    or when the two hand points lie less than ``min_apart * length`` apart (one hand's ends).
     Known limit: measured on synthetic arms, a hand beyond the crossing has a branch of only
     0.7-1.3 hand lengths, and the corner of an arm folded to the chin 1.1-1.5, so one folded
     arm can give a "pair" (its hand and its elbow) unless ``both_shoulders``; the callers only
@@ -1200,6 +1211,8 @@ def arm_ends(points: np.ndarray, length: float, shoulders: dict[str, tuple[float
         cap = caps[k] <= length
         p = points[cap].mean(axis=0)
         out.append((float(p[0]), float(p[1])))
+    if math.dist(out[0], out[1]) < min_apart * length:
+        return []
     return out
 
 

@@ -139,6 +139,45 @@ def test_arm_ends_finds_both_hands_of_crossed_bare_arms():
                         both_shoulders=True) == []
 
 
+def _strands():
+    """One arm's skin as a freshly learned skin model sees it on a motion-blurred walk-in
+    frame (the studio's RGB-D `gestures` seed 11, frame 57): a blob and two thin strands of
+    its outline hanging from it 6 px apart, each longer than a hand."""
+    import cv2
+
+    m = np.zeros((240, 320), bool)
+    u = np.zeros(m.shape, np.uint8)
+    cv2.line(u, (117, 136), (118, 180), 1, 2)
+    cv2.line(u, (124, 136), (123, 180), 1, 2)
+    m |= u > 0
+    _disc(m, (120, 130), 7)
+    return m
+
+
+def test_two_ends_of_one_hand_are_not_two_hands():
+    from tracker.hands import arm_ends
+
+    m = _strands()
+    ys, xs = np.nonzero(m)
+    pts = np.stack([xs, ys], axis=1)
+    sh = {"left": LEFT_SH, "right": RIGHT_SH}
+    pair = arm_ends(pts, 1.2 * 2 * HALF, sh)
+    # without the distance test the strands' ends are a "pair" a quarter hand length apart
+    assert len(pair) == 2 and np.hypot(*np.subtract(pair[0], pair[1])) < 0.5 * 1.2 * 2 * HALF
+    assert arm_ends(pts, 1.2 * 2 * HALF, sh, min_apart=0.5) == []
+    # the finder's acquisition candidates: one hand there, not both hands' starts
+    cands = HandFinder().process(m, HALF, sh, np.random.default_rng(0))
+    assert len(cands) == 1
+    off = HandFinder(HandFinderOptions(two_hand_apart=0.0))
+    assert len(off.process(m, HALF, sh, np.random.default_rng(0))) == 2
+    # crossed bare arms' hands lie far apart: still a pair
+    m, lh, rh = _crossed()
+    ys, xs = np.nonzero(m)
+    assert len(arm_ends(np.stack([xs, ys], axis=1), 1.2 * 2 * HALF, sh, min_apart=0.5)) == 2
+    with pytest.raises(ValueError):
+        HandFinderOptions(two_hand_apart=-0.1)
+
+
 def test_tips_gives_each_crossed_hand_its_point_when_both_hands_are_there():
     m, lh, rh = _crossed()
     f = HandFinder()

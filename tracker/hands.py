@@ -351,6 +351,9 @@ class HandFinder:
         self.options = options or HandFinderOptions()
         self.skin = skin or SkinOptions()
         self.last_mask: np.ndarray | None = None  # the last skin mask (working resolution)
+        #: the last :meth:`tips` found a skin region holding both tracked hands (crossed or
+        #: touching: neither need be on a region's end)
+        self.last_shared = False
         self.clothes: np.ndarray | None = None  # colour shares of the clothing...
         self.face: np.ndarray | None = None  # ...and of the face
         self._parts: list[np.ndarray | None] = [None, None]  # chest, hips
@@ -740,6 +743,7 @@ class HandFinder:
         out = []
         big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_size]
         length = self.options.tip_length * 2 * hand_half
+        self.last_shared = False
         for i in big:
             c = (float(cents[i][0]), float(cents[i][1]))
             x, y = stats[i, cv2.CC_STAT_LEFT], stats[i, cv2.CC_STAT_TOP]
@@ -752,6 +756,7 @@ class HandFinder:
             if self.options.two_hand_ends and len(hands) >= 2 and shoulders and sum(
                     _on_region(lab, i, hp, self.options.two_hand_gate * hand_half)
                     for hp in hands) >= 2:
+                self.last_shared = True
                 pieces = depth_pieces(lab[y:y + h, x:x + w] == i,
                                       None if depth is None else depth[y:y + h, x:x + w],
                                       self.options.split_depth_m, min_size)

@@ -100,6 +100,15 @@ class TrackerOptions:
     face_zone: float = 1.0  # a hand within this many face boxes of the face's centre is on it
     face_depth_gap: float = 0.08  # ...and merged with it unless this much nearer (m)
     notip_frames: int = 10  # frames a hand may sit on skin that is no region's far end
+    #: ...while no skin region holds both hands (crossed or touching hands need not be on an
+    #: end): a tracker left mid-forearm or on the elbow by a hand that moved fast is let go
+    #: sooner. 0: notip_frames always
+    notip_apart_frames: int = 5
+    #: ...for these sources. Measured (`bench accuracy`, seeds 7, 11, 0; docs/benchmarks.md
+    #: session 11): hand rates left/right stereo +0.63/+1.69 points, one camera +1.33/+1.51,
+    #: mean hand px 2-5 lower on both; RGB-D +0.71/-0.21 with its `skin` rows worse (seed 0
+    #: 87.3/67.1 -> 70.9/48.1 %) and elbows +0.35 cm: not taken there
+    notip_apart_kinds: tuple[str, ...] = ("stereo", "mono")
     hand_min_skin: float = 0.05  # ...or on a box with less than this share of skin pixels
     # a hand whose box holds no skin (hidden behind the head, lost) is reported at its last
     # place on skin for up to hold_frames, with its confidence scaled by hold_confidence
@@ -236,6 +245,12 @@ class TrackerOptions:
             raise ConfigError("tracker options: hold_frames >= 0, hold_confidence in [0, 1]")
         if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
             raise ConfigError("tracker options: exclusions lie in [0, 1]")
+        if self.notip_frames < 1 or self.notip_apart_frames < 0:
+            raise ConfigError("tracker options: notip_frames must be >= 1 and "
+                              "notip_apart_frames >= 0")
+        if not set(self.notip_apart_kinds) <= {"rgbd", "stereo", "mono"}:
+            raise ConfigError("tracker options: notip_apart_kinds among 'rgbd', 'stereo', "
+                              "'mono'")
         if not self.face_min_contrast >= 0:
             raise ConfigError("tracker options: face_min_contrast must be >= 0")
         if not self.face_top_margin > 0 or not self.head_top_margin > 0:
@@ -1389,9 +1404,11 @@ class Tracker:
                         trk.state.score <= other.state.score:
                     merged = True
             self._merge[name] = self._merge[name] + 1 if merged else 0
-            if trk.lost or self._merge[name] >= o.merge_frames \
-                    or self._notip[name] >= o.notip_frames:
-                if self._merge[name] >= o.merge_frames or self._notip[name] >= o.notip_frames:
+            notip = (o.notip_apart_frames if o.notip_apart_frames > 0
+                     and self.calibration.kind in o.notip_apart_kinds
+                     and not self.finder.last_shared else o.notip_frames)
+            if trk.lost or self._merge[name] >= o.merge_frames or self._notip[name] >= notip:
+                if self._merge[name] >= o.merge_frames or self._notip[name] >= notip:
                     # it sat on what is no hand (the face, the other hand, skin that is no
                     # arm's end): its last place must not guide the search back there
                     self._last_hand[name] = None

@@ -23,6 +23,7 @@ input.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -141,6 +142,24 @@ class TrackerOptions:
     #: is then the silhouette's (0: no parts). Measured (same tree, same process): RGB-D
     #: lights seed 7 head 92.7 -> 100 %, acquisition 32 -> 5 frames; no phantom head
     face_part_m: float = 0.04
+    #: (with depth, on the foreground; the kinds in silhouette_start_kinds) while Haar finds
+    #: no face, the head is started from the silhouette alone after this many frames in a row
+    #: in which the top of the largest person region holds a head (tracker.head
+    #: .silhouette_head at its depth, a person's size below it, wholly in the image, at least
+    #: silhouette_min_skin of the box of skin's hues). A face walking in turned sideways is no
+    #: Haar face for 20-30 frames. The skin colours are learned later, from the first face
+    #: the head's periodic re-check finds (no hand is tracked until then). 0: off
+    silhouette_start_frames: int = 0
+    silhouette_start_kinds: tuple[str, ...] = ("rgbd", "stereo")
+    silhouette_min_skin: float = 0.15
+    #: ...pixels of skin's hues brighter than this (HSI intensity, 0-1): dark hair has a
+    #: skin's hue at a low saturation (black-brown hair at BGR 30, 30, 40 is intensity 0.13;
+    #: a dark skin's face in the studio's and the real photos' light is 0.3 or more)
+    silhouette_min_intensity: float = 0.2
+    #: the person region reaches this many head heights below the crown (a person, not a
+    #: blob of wall at a head's width) and holds this many head areas
+    silhouette_body_heads: float = 3.0
+    silhouette_min_area: float = 6.0
     #: ...parts at the same head within face_part_window frames that start it (2: the
     #: studio's part detections come in every few frames only, acquisition 30 frames)
     face_part_sightings: int = 1
@@ -245,6 +264,14 @@ class TrackerOptions:
             raise ConfigError("tracker options: hold_frames >= 0, hold_confidence in [0, 1]")
         if not 0 <= self.hand_exclusion <= 1 or not 0 <= self.face_exclusion_mono <= 1:
             raise ConfigError("tracker options: exclusions lie in [0, 1]")
+        if self.silhouette_start_frames < 0 or not 0 <= self.silhouette_min_skin <= 1 \
+                or not 0 <= self.silhouette_min_intensity <= 1 \
+                or self.silhouette_body_heads < 0 or self.silhouette_min_area < 0 \
+                or not set(self.silhouette_start_kinds) <= {"rgbd", "stereo"}:
+            raise ConfigError("tracker options: silhouette_start_frames, silhouette_body_heads "
+                              "and silhouette_min_area >= 0, silhouette_min_skin and "
+                              "silhouette_min_intensity in [0, 1], "
+                              "silhouette_start_kinds among 'rgbd', 'stereo' (it needs depth)")
         if self.notip_frames < 1 or self.notip_apart_frames < 0:
             raise ConfigError("tracker options: notip_frames must be >= 1 and "
                               "notip_apart_frames >= 0")
@@ -436,6 +463,10 @@ class Tracker:
         self._skin_lut: np.ndarray | None = None
         self._pending: list[FaceDetection] = []
         self._pending_crops: list[np.ndarray | None] = []
+        self._sil_pending: list[tuple[float, float, float, float]] = []  # silhouette heads
+        self._sil_rng: dict | None = None  # the head tracker's random state at that start
+        #: the head was started from the silhouette: its skin colours wait for a face
+        self.silhouette_started = 0
         self._parts: list[tuple[int, FaceDetection]] = []  # (frame, face part) found lately
         self._since_detect = 10 ** 6
         self._idle_thumb: np.ndarray | None = None  # the frame of the last fruitless search
@@ -637,6 +668,8 @@ class Tracker:
         t0 = time.perf_counter()
         if not self.head.active:
             self._look_for_face(col, small, bins, depth_w, fg_full, fg_w, fg_ready)
+        elif self.skin is None and not self.head.lost:
+            self._skin_wait(col, small, bins, depth_w, fg_full, fg_w, fg_ready)
         tm["face"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         skin = tips = None
@@ -781,6 +814,7 @@ class Tracker:
                 and s.age % hb.recheck_every == 0):
             self._recheck_head(col, depth_w, s.age // hb.recheck_every)
             self._last_head = self.head.box()
+
         if self.head.lost:
             self.head.reset()
             for h in self.hands.values():
@@ -815,6 +849,71 @@ class Tracker:
                 return  # nothing changed since a search found nothing here
         self._idle_thumb = None
         self._since_detect = 0
+        dets = self._search_faces(col, depth_w, fg_full, fg_w, fg_ready, recovering)
+        if not dets:
+            self._pending = []
+            self._idle_thumb = thumb
+            if (o.silhouette_start_frames > 0 and fg_ready and fg_w is not None
+                    and depth_w is not None and not recovering
+                    and self.calibration.kind in o.silhouette_start_kinds):
+                self._idle_thumb = None  # (a person may stand still: look again next frame)
+                self._silhouette_start(col, bins, fg_w, depth_w)
+            return
+        self._sil_pending = []
+        if len(dets) > 1 and o.face_skin_compete > 0:
+            shares = [self.face.skin_share(col, d.box) for d in dets]
+            dets = [d for d, sh in zip(dets, shares) if sh >= o.face_skin_compete * max(shares)]
+        # one person: prefer the face nearest the last head (while recovering), else largest
+        if recovering:
+            lx, ly, lw, lh = _box_to_full(self._last_head, 1.0 / self.scale)
+            lc = (lx + lw / 2, ly + lh / 2)
+            dets.sort(key=lambda d: math.hypot(d.centre[0] - lc[0], d.centre[1] - lc[1]))
+            near = math.hypot(dets[0].centre[0] - lc[0], dets[0].centre[1] - lc[1])
+            if near > o.recover_roi * max(lw, lh):
+                dets = []
+        if not dets:
+            self._pending = []
+            return
+        d = dets[0]
+        if d.head is not None and not self._part_confirmed(d):
+            return  # a face part not yet seen face_part_sightings times there
+        if self._pending:
+            p = self._pending[-1]
+            ratio = d.box[2] / max(p.box[2], 1e-9)
+            if (math.hypot(d.centre[0] - p.centre[0], d.centre[1] - p.centre[1]) > 0.5 * d.box[2]
+                    or max(ratio, 1.0 / max(ratio, 1e-9)) > o.face.confirm_size_ratio):
+                self._pending = []
+        self._pending.append(d)
+        # the same place (the first detection's box) in every frame: noise averages out
+        self._pending_crops.append(self._face_crop(col, self._pending[0]))
+        self._pending_crops = self._pending_crops[-len(self._pending):]
+        # near the lost head one detection suffices; on the foreground confirm_foreground (1 by
+        # default: Haar finds a face walking in only in every other frame, so a repeat came
+        # late); on a whole frame (no background yet) the detection must repeat and be alive:
+        # a face moves (the crops differ), a picture or a patterned cushion does not (depth
+        # alone does not tell them apart: a sofa stands out from the wall behind it too)
+        if recovering:
+            need = 1
+        elif fg_ready:
+            need = o.face.confirm_foreground
+        elif depth_w is not None:
+            need = o.confirm_detections
+        else:
+            need = o.confirm_detections_mono
+        if len(self._pending) < need:
+            return
+        if not (recovering or fg_ready):
+            crops = [c for c in self._pending_crops if c is not None]
+            if len(crops) < 2 or max(float(np.mean(np.abs(c - crops[0]))) for c in crops[1:]) \
+                    < o.alive_change:
+                return
+        self._start_head(col, small, bins, depth_w, d)
+
+    def _search_faces(self, col, depth_w, fg_full, fg_w, fg_ready: bool,
+                      recovering: bool) -> list[FaceDetection]:
+        """The acquisition's face search of this frame: its regions, cascades and steps, and
+        the detections that pass its tests (:meth:`_vet_faces`), in order."""
+        o = self.options
         inv = 1.0 / self.scale
         # where a face can be (a search costs its area). On the foreground: its bounding box
         # (the place of every face on it), cut off below the lowest band where a face can be
@@ -882,58 +981,7 @@ class Tracker:
                                                  use_profile=True, parts=parts,
                                                  profile_flips=flips, use_frontal=False,
                                                  coarse=coarse))
-        if not dets:
-            self._pending = []
-            self._idle_thumb = thumb
-            return
-        if len(dets) > 1 and o.face_skin_compete > 0:
-            shares = [self.face.skin_share(col, d.box) for d in dets]
-            dets = [d for d, sh in zip(dets, shares) if sh >= o.face_skin_compete * max(shares)]
-        # one person: prefer the face nearest the last head (while recovering), else largest
-        if recovering:
-            lx, ly, lw, lh = _box_to_full(self._last_head, inv)
-            lc = (lx + lw / 2, ly + lh / 2)
-            dets.sort(key=lambda d: math.hypot(d.centre[0] - lc[0], d.centre[1] - lc[1]))
-            near = math.hypot(dets[0].centre[0] - lc[0], dets[0].centre[1] - lc[1])
-            if near > o.recover_roi * max(lw, lh):
-                dets = []
-        if not dets:
-            self._pending = []
-            return
-        d = dets[0]
-        if d.head is not None and not self._part_confirmed(d):
-            return  # a face part not yet seen face_part_sightings times there
-        if self._pending:
-            p = self._pending[-1]
-            ratio = d.box[2] / max(p.box[2], 1e-9)
-            if (math.hypot(d.centre[0] - p.centre[0], d.centre[1] - p.centre[1]) > 0.5 * d.box[2]
-                    or max(ratio, 1.0 / max(ratio, 1e-9)) > o.face.confirm_size_ratio):
-                self._pending = []
-        self._pending.append(d)
-        # the same place (the first detection's box) in every frame: noise averages out
-        self._pending_crops.append(self._face_crop(col, self._pending[0]))
-        self._pending_crops = self._pending_crops[-len(self._pending):]
-        # near the lost head one detection suffices; on the foreground confirm_foreground (1 by
-        # default: Haar finds a face walking in only in every other frame, so a repeat came
-        # late); on a whole frame (no background yet) the detection must repeat and be alive:
-        # a face moves (the crops differ), a picture or a patterned cushion does not (depth
-        # alone does not tell them apart: a sofa stands out from the wall behind it too)
-        if recovering:
-            need = 1
-        elif fg_ready:
-            need = o.face.confirm_foreground
-        elif depth_w is not None:
-            need = o.confirm_detections
-        else:
-            need = o.confirm_detections_mono
-        if len(self._pending) < need:
-            return
-        if not (recovering or fg_ready):
-            crops = [c for c in self._pending_crops if c is not None]
-            if len(crops) < 2 or max(float(np.mean(np.abs(c - crops[0]))) for c in crops[1:]) \
-                    < o.alive_change:
-                return
-        self._start_head(col, small, bins, depth_w, d)
+        return dets
 
     def _top_check(self, col, small, bins, depth_w, fg_full, fg_w) -> None:
         """The head is the top of its person (``HeadBoxOptions.top_check_*``): every
@@ -1133,8 +1181,16 @@ class Tracker:
         g = cv2.cvtColor(c, cv2.COLOR_BGR2GRAY)
         return cv2.resize(g, (16, 16), interpolation=cv2.INTER_AREA).astype(np.float32)
 
-    def _start_head(self, col, small, bins, depth_w, det: FaceDetection) -> None:
-        if det.head is not None:  # a face part: the head box the silhouette holds
+    def _start_head(self, col, small, bins, depth_w, det: FaceDetection | None,
+                    head: tuple[float, float, float, float] | None = None) -> None:
+        """Start the head on a face detection ``det`` (the skin colours are learned from
+        it), or with ``det`` None on the silhouette's ``head`` box (cx, cy, half_w, half_h;
+        working pixels; the skin colours wait for a face: :meth:`_learn_skin_from`)."""
+        if det is None:
+            cx, cy, hw, hh = head
+            # (the head tracker's random state, for the restart on the first face)
+            self._sil_rng = copy.deepcopy(self.head.rng.bit_generator.state)
+        elif det.head is not None:  # a face part: the head box the silhouette holds
             cx, cy, hw, hh = (v * self.scale for v in det.head)
         else:
             cx, cy, hw, hh = self._head_box_for(det, depth_w)
@@ -1142,11 +1198,14 @@ class Tracker:
         if not self.head.init(bins, centre, half, depth_w):
             return
         self._face_px = 2 * hw / self.scale / self.options.head_box_w  # the body's face_px
-        self.skin = SkinModel.from_face(col, det.box, self.options.skin)
-        self._skin_lut = (None if self.skin is None
-                          else self.skin.lut(self.options.histogram.lut_bits))
+        self.skin = self._skin_lut = None
+        if det is not None:
+            self._learn_skin_from(col, det.box)
+        else:
+            self.silhouette_started += 1
         self._skin_light = None  # the light the colours were learned in: read next frame
         self._pending = []
+        self._sil_pending = []
         self.status = Status.INITIALISING
         self.finder.reset()  # a new person: new clothes
         for hd in self.hands.values():
@@ -1154,6 +1213,138 @@ class Tracker:
         self._merge = {h: 0 for h in HANDS}
         self._good = {h: None for h in HANDS}
         self._held = {h: 0 for h in HANDS}
+
+    def _learn_skin_from(self, col, box) -> None:
+        """The skin colours from the face ``box`` (x, y, w, h; full pixels)."""
+        self.skin = SkinModel.from_face(col, box, self.options.skin)
+        self._skin_lut = (None if self.skin is None
+                          else self.skin.lut(self.options.histogram.lut_bits))
+        self._skin_light = None
+
+    def _skin_wait(self, col, small, bins, depth_w, fg_full, fg_w, fg_ready: bool) -> None:
+        """A head started from the silhouette waits for a face to learn the skin colours
+        from: each frame until then, the acquisition's own search (:meth:`_search_faces`);
+        the first face whose centre lies in the tracked head's box restarts the head on it."""
+        b = self.head.box()
+        if b is None:
+            return
+        x, y, w, h = _box_to_full(b, 1.0 / self.scale)
+        dets = self._search_faces(col, depth_w, fg_full, fg_w, fg_ready, False)
+        dets = [d for d in dets if x <= d.centre[0] <= x + w and y <= d.centre[1] <= y + h]
+        if not dets:
+            return
+        # the head restarts on the face as an acquisition on it would have started it (its
+        # box and reference colours from the face, the skin colours, a new 3D model, the head
+        # tracker's random state as at the silhouette's start): the silhouette's head box
+        # differs from the face's by a few pixels, and the hands found and tracked round
+        # it differed by more (RGB-D `leave` seed 11, `sign` seed 7: 10-25 points)
+        if self._sil_rng is not None:
+            self.head.rng.bit_generator.state = self._sil_rng
+        self.body.reset()
+        self._start_head(col, small, bins, depth_w, dets[0])
+
+    def _silhouette_start(self, col, bins, fg_w, depth_w) -> None:
+        """(_look_for_face, a search that found no face) Start the head on the silhouette's
+        head when it has held one ``silhouette_start_frames`` frames in a row at about the same
+        place and size (``silhouette_start_frames``)."""
+        o = self.options
+        got = self._silhouette_head(col, fg_w, depth_w)
+        if got is None:
+            self._sil_pending = []
+            return
+        if self._sil_pending:
+            p = self._sil_pending[-1]
+            ratio = got[2] / max(p[2], 1e-9)
+            if (math.hypot(got[0] - p[0], got[1] - p[1]) > 2.0 * got[2]
+                    or max(ratio, 1.0 / max(ratio, 1e-9)) > o.face.confirm_size_ratio):
+                self._sil_pending = []
+        self._sil_pending.append(got)
+        if len(self._sil_pending) >= o.silhouette_start_frames:
+            self._start_head(col, None, bins, depth_w, None, got)
+
+    def _silhouette_head(self, col, fg_w, depth_w):
+        """The head box (cx, cy, half_w, half_h; working pixels) at the top of the largest
+        foreground region, or None (see ``silhouette_start_frames``)."""
+        o = self.options
+        hb = o.head_box
+        # the person: the largest foreground region, then of it what lies at its depth
+        # (stereo's smeared depth joins blobs of wall to the silhouette; they are not at it)
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(fg_w.view(np.uint8),
+                                                            connectivity=8)
+        if n < 2:
+            return None
+        comp = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        zp = depth_w[lab == comp]
+        zp = zp[np.isfinite(zp)]
+        if zp.size < 20:
+            return None
+        with np.errstate(invalid="ignore"):
+            near = (lab == comp) & (np.abs(depth_w - float(np.median(zp)))
+                                    <= o.head_top_depth_m)
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(near.view(np.uint8),
+                                                            connectivity=8)
+        if n < 2:
+            return None
+        comp = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        top = int(stats[comp, cv2.CC_STAT_TOP])
+        H, W = fg_w.shape
+        if top <= 1:
+            return None  # the head is cut by the image's top edge
+        rows = lab[top:top + 3] == comp
+        xs = np.flatnonzero(rows.any(axis=0))
+        if xs.size == 0:
+            return None
+        sx = float(np.median(xs))
+        # the head's depth: the region's pixels just under the crown
+        band = lab[top:top + 12, int(max(0, sx - 6)):int(min(W, sx + 7))] == comp
+        zb = depth_w[top:top + 12, int(max(0, sx - 6)):int(min(W, sx + 7))][band]
+        zb = zb[np.isfinite(zb)]
+        if zb.size < 5:
+            return None
+        z = float(np.median(zb))
+        if not 0.3 <= z <= o.foreground.max_person_distance_m:
+            return None
+        s = self.scale
+        head_w = hb.head_width_m * self.calibration.fx * s / (z + hb.centre_behind_m)
+        aspect = o.head_box_h / o.head_box_w
+        hh = head_w * aspect
+        got = silhouette_head(fg_w, depth_w, z, (sx, top + 0.5 * hh), head_w, aspect,
+                              o.head_top_depth_m)
+        if got is None:
+            return None
+        cx, cy, hw, hh2 = got
+        if cx - hw < 0 or cx + hw > W or cy + hh2 > H:
+            return None  # not wholly in the image (walking in at its edge)
+        # a person below it: the region reaches silhouette_body_heads head heights under
+        # the crown and holds silhouette_min_area head areas
+        bottom = stats[comp, cv2.CC_STAT_TOP] + stats[comp, cv2.CC_STAT_HEIGHT]
+        if bottom < top + o.silhouette_body_heads * 2 * hh2 or \
+                stats[comp, cv2.CC_STAT_AREA] < o.silhouette_min_area * 4 * hw * hh2:
+            return None
+        # the head shows skin (a face or an ear turned away, not the back of a head or wall)
+        if o.silhouette_min_skin > 0:
+            inv = 1.0 / s
+            x0, x1 = int(max(0, (cx - hw) * inv)), int(min(self.W, (cx + hw) * inv))
+            y0, y1 = int(max(0, (cy - hh2) * inv)), int(min(self.H, (cy + hh2) * inv))
+            if x1 - x0 < 4 or y1 - y0 < 4:
+                return None
+            if self._skin_hue_share(col[y0:y1, x0:x1], o.silhouette_min_intensity) \
+                    < o.silhouette_min_skin:
+                return None
+        return got
+
+    def _skin_hue_share(self, patch, min_intensity: float = 0.0) -> float:
+        """Share of ``patch``'s pixels (BGR) in the face detector's skin sector of hue and
+        saturation, at least ``min_intensity`` bright."""
+        from .color import bgr_to_hsi
+
+        fo = self.options.face
+        hsi = bgr_to_hsi(patch).reshape(-1, 3)
+        hue = ((hsi[:, 0] + 0.5) % 1.0) - 0.5
+        sat = hsi[:, 1]
+        return float(np.mean((hue >= fo.skin_hue[0]) & (hue <= fo.skin_hue[1])
+                             & (sat >= fo.skin_saturation[0]) & (sat <= fo.skin_saturation[1])
+                             & (hsi[:, 2] >= min_intensity)))
 
     def _head_box_for(self, det: FaceDetection, depth_w):
         """The head box (cx, cy, half_w, half_h; working pixels) a face detection implies:
@@ -1207,6 +1398,9 @@ class Tracker:
         c = cands[j]
         self.head.adjust(c[:2], c[2:], hb.recheck_gain, hb.recheck_deadband * b[2])
         self._face_px = 2 * c[2] * inv / o.head_box_w  # the body's face_px
+        if self.skin is None:
+            # a head started from the silhouette: its skin colours from its first face
+            self._learn_skin_from(col, dets[j].box)
 
     def _face_box(self):
         """The face box (working pixels) implied by the tracked head box."""

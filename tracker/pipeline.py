@@ -147,9 +147,14 @@ class TrackerOptions:
     #: in which the top of the largest person region holds a head (tracker.head
     #: .silhouette_head at its depth, a person's size below it, wholly in the image, at least
     #: silhouette_min_skin of the box of skin's hues). A face walking in turned sideways is no
-    #: Haar face for 20-30 frames. The skin colours are learned later, from the first face
-    #: the head's periodic re-check finds (no hand is tracked until then). 0: off
-    silhouette_start_frames: int = 0
+    #: Haar face for 20-30 frames. The skin colours wait for the first face the acquisition's
+    #: own search finds round the tracked head (no hand is tracked until then); the head then
+    #: restarts on that face as an acquisition would have started it. 0: off. Measured
+    #: (`bench accuracy`, seeds 7, 11, 0; docs/benchmarks.md session 11): heads >= 98 % on
+    #: 29 -> 30 of 30 RGB-D rows and 28 -> 30 stereo rows (`calm` seed 11 96.2 -> 100 RGB-D,
+    #: 94.9 -> 100 stereo; stereo `calm` seed 0 92.3 -> 100, acquisition 33 -> 6 frames), no
+    #: phantom head; hand rates RGB-D +0.15/-0.07, stereo +0.97/+0.42 points
+    silhouette_start_frames: int = 2
     silhouette_start_kinds: tuple[str, ...] = ("rgbd", "stereo")
     silhouette_min_skin: float = 0.15
     #: ...pixels of skin's hues brighter than this (HSI intensity, 0-1): dark hair has a
@@ -300,7 +305,7 @@ class TrackerOptions:
         adaptation, no profile cascade, no exclusion between targets, none of the later
         acquisition gates (the head's top check, the hands' colour and own-arm tests), none
         of session 8's hand rules (the folded forearm's front end, the torso rule on a chest
-        of the skin's colours)."""
+        of the skin's colours), no head started from the silhouette (session 11)."""
         fg = ForegroundOptions(adapt_rate=0.0, depth_adapt_rate=0.0,
                                normalize_illumination=False,
                                strong_depth_margin_m=math.inf)
@@ -311,8 +316,8 @@ class TrackerOptions:
             hand=hand_options(**paper_target),
             foreground=fg, use_profile=False, hand_exclusion=0.0, face_exclusion_mono=0.0,
             tip_weight=0.0, head_top_weight=0.0, skin_refresh=0, skin_relearn_light=0.0,
-            face_skin_compete=0.0, hand_min_changed=0.0,
-            track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
+            face_skin_compete=0.0, hand_min_changed=0.0, silhouette_start_frames=0,
+            notip_apart_frames=0, track_min_changed=0.0, own_arm_width=0.0, hold_min_foreground=0.0,
             head_box=HeadBoxOptions(metric_weight=0.0, recheck_every=0, top_check_every=0),
             hand_finder=HandFinderOptions(tip_front_m=0.0, torso_clothes=False),
             coarse_face_kinds=(), body=BodyOptions.paper(), name="paper")

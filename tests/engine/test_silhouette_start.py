@@ -86,6 +86,8 @@ def test_no_head_from_a_silhouette_that_is_no_person_or_not_wholly_seen():
 
 
 def test_silhouette_options_are_validated():
+    assert TrackerOptions().silhouette_start_frames == 2
+    assert TrackerOptions.paper().silhouette_start_frames == 0  # the paper starts on Haar
     with pytest.raises(ConfigError):
         TrackerOptions(silhouette_start_frames=-1)
     with pytest.raises(ConfigError):

@@ -34,8 +34,11 @@ def _hand_rate(pink_wall, k: float) -> float:
     """Share of the frames with a hand in view where the tracked hand is within half the
     larger side of its true box (the bench's rule), both hands together."""
     cal, frames, gt = pink_wall
-    return hand_rate(Tracker(cal, replace(TrackerOptions(), track_min_changed=k), seed=0),
-                     frames, gt)
+    # (with notip_apart_frames off: a tracker off every arm's end is let go after 5 frames
+    # on stereo since session 11, which lets this wall go too, 0.86 either way; the gate is
+    # measured on its own)
+    return hand_rate(Tracker(cal, replace(TrackerOptions(), track_min_changed=k,
+                                          notip_apart_frames=0), seed=0), frames, gt)
 
 
 def test_options_are_validated():

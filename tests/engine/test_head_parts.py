@@ -229,7 +229,8 @@ def test_a_face_box_on_the_neck_and_chest_does_not_start_the_head():
 
     # the plain acquisition search: the coarse one (RGB-D's default, coarse_face_kinds) finds
     # the real face before frame 78's box on the neck, so that box never comes first
-    o = replace(TrackerOptions(), coarse_face_kinds=())
+    # (and no head from the silhouette, session 11: it starts this head before any face box)
+    o = replace(TrackerOptions(), coarse_face_kinds=(), silhouette_start_frames=0)
     assert on_head(o) >= 0.95
     assert on_head(TrackerOptions()) >= 0.95
     # the old margin, and the head's top check off (HeadBoxOptions.top_check_every: the box

@@ -78,7 +78,8 @@ def _run(walk_in, every):
     # the plain acquisition search (coarse_face_kinds=()): its first detection, replaced here,
     # comes 28 frames before the person faces the camera (the coarse one finds a turned face
     # sooner, and the check's search above the box needs the face frontal or in profile)
-    o = replace(TrackerOptions(), coarse_face_kinds=())
+    # (and no head from the silhouette, session 11: the clip's first start is Haar's here)
+    o = replace(TrackerOptions(), coarse_face_kinds=(), silhouette_start_frames=0)
     o = replace(o, head_box=replace(o.head_box, top_check_every=every))
     tr = Tracker(cal, o, seed=0)
     real = tr._start_head

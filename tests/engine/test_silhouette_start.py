@@ -151,9 +151,9 @@ def test_a_face_walking_in_turned_sideways_is_tracked_from_its_silhouette():
     assert rate >= 0.9 and rate >= rate_off + 0.1
     # the first face the acquisition's search finds round the tracked head restarts the head
     # on it as Haar alone started it (measured: frame 75 both): the skin colours, the hands
-    # and the head from then on are those of the run without the silhouette (the background
-    # model learned round a tracked head for 20 frames more: measured, hands within 1.7 px,
-    # the head identical; elbows within 8 px)
+    # and the head from then on are those of the run without the silhouette (not exactly:
+    # the restart does not undo all of the silhouette's frames; measured, hands within 1.7
+    # px, the head identical, elbows within 8 px)
     assert skin == start_off and hands == hands_off
     for a, b in zip(out[skin:], out_off[skin:]):
         assert a.keys() == b.keys()

@@ -58,6 +58,10 @@ def test_track_interrupted_leaves_a_valid_output(tmp_path):
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     frames = tracked_frames(out)
     assert len(frames) >= 10 and [d["frame"] for d in frames] == list(range(len(frames)))
+    # Ctrl-C stops after the frame in hand: the camera closed, the summary of what was
+    # written printed, then "interrupted"
+    assert f"tracked {len(frames)} frames" in err, err
+    assert err.index("tracked") < err.index("interrupted")
 
 
 @pytest.mark.slow

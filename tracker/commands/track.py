@@ -9,7 +9,9 @@ when the source fails mid-way or the run is interrupted.
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
 import time
 
 from ..errors import BodydeskError
@@ -92,6 +94,23 @@ def run(args) -> int:
     t0 = time.perf_counter()
     last_print = 0.0
     results = None
+    # Ctrl-C stops the run after the frame in hand (the input is closed and the summary
+    # printed, then "interrupted" and 130); a second Ctrl-C stops it at once. Before, the
+    # KeyboardInterrupt was raised wherever the signal landed, and twice in full runs of the
+    # suite (sessions 10 and 11; never alone) the interrupted run of a camera had not ended
+    # 30 s later (tests/engine/test_reliability_faults.py). Not diagnosed; an interrupt
+    # landing inside the capture thread's queue or a future's lock could explain it
+    stop = threading.Event()
+
+    def on_sigint(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    try:
+        old_handler = signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not the main thread (an embedding program): its own handling
+        old_handler = None
     try:
         tracker = Tracker(src.calibration, opts, seed=args.seed)
         gesture_hook = make_gesture_hook(src.calibration)
@@ -102,7 +121,7 @@ def run(args) -> int:
         def frames():  # read here, in this thread; a read error ends the input
             nonlocal err
             k = 0
-            while args.frames is None or k < args.frames:
+            while (args.frames is None or k < args.frames) and not stop.is_set():
                 try:
                     frame = src.read()
                 except BodydeskError as exc:
@@ -146,9 +165,13 @@ def run(args) -> int:
                     print(f"\r{bar}frame {n}{total}  {fps:6.1f} fps  {res.status.value:12s}",
                           end="", file=sys.stderr, flush=True)
     finally:
-        if results is not None:
-            results.close()  # the pipelined runner's worker thread ends here
-        src.close()
+        try:
+            if results is not None:
+                results.close()  # the pipelined runner's worker thread ends here
+            src.close()
+        finally:
+            if old_handler is not None:
+                signal.signal(signal.SIGINT, old_handler)
     dt = time.perf_counter() - t0
     if not args.quiet:
         print("\r" + " " * 70 + "\r", end="", file=sys.stderr)
@@ -159,4 +182,6 @@ def run(args) -> int:
         print(f"bodydesk: {err.message} (the output holds the {n} frames before it)",
               file=sys.stderr)
         return err.exit_code
+    if stop.is_set():
+        raise KeyboardInterrupt  # (after the summary: "interrupted", exit code 130)
     return 0

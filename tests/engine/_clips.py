@@ -21,6 +21,16 @@ def studio_clip(kind: str, n: int, width: int, height: int, present: bool = True
     return cal, frames
 
 
+def bench_clip(scenario: str, kind: str, seed: int, n: int, frames: int = 300):
+    """(calibration, frames, ground truth) of the first ``n`` frames of the clip ``bodydesk
+    bench accuracy`` tracks for ``scenario`` at ``seed`` (``frames`` long: a scenario's timing
+    follows its length)."""
+    src = SyntheticSource(scenario, kind=kind, frames=frames, seed=seed)
+    out = [src.render(i) for i in range(n)]
+    gt = [src.ground_truth(i) for i in range(n)]
+    return src.calibration, out, gt
+
+
 def hand_photos_with_faces(shared_data, folder: str = "four", width: int = 320):
     """(number of photos, [(image scaled to ``width``, the largest frontal Haar face (x, y, w,
     h) as ints), ...]) of the real hand-gesture photos in ``folder``, those where OpenCV's

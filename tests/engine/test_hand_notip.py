@@ -9,9 +9,7 @@ have passed. Crossed or touching hands share one skin region, and neither need b
 ends: there the 10 frames stay (``HandFinder.last_shared``)."""
 
 import math
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
@@ -19,8 +17,8 @@ from tracker.errors import ConfigError
 from tracker.hands import HandFinder
 from tracker.pipeline import Tracker, TrackerOptions
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_hand_identity import HALF, LEFT_SH, RIGHT_SH, _crossed  # noqa: E402
+from ._clips import bench_clip
+from .test_hand_identity import HALF, LEFT_SH, RIGHT_SH, _crossed
 
 
 def test_a_region_holding_both_hands_is_flagged():
@@ -68,22 +66,16 @@ def _right_hand_hits(cal, frames, gt, options, first: int) -> list[int]:
 
 @pytest.mark.slow
 def test_a_tracker_left_on_the_elbow_by_a_wave_is_let_go_sooner():
-    from tracker.synth import SyntheticSource
-
     # the studio's RGB-D `leave`, seed 7 (the bench's clip: 300 frames): the right hand waves
     # up from frame 168, in 10 frames, past the shoulder; its tracker stays on the elbow. (The
     # clearest case of the studio is on RGB-D, where the option is measured and not taken:
     # the mechanism is the same on every kind)
-    src = SyntheticSource("leave", kind="rgbd", frames=300, seed=7)
-    n = 200
-    frames = [src.render(i) for i in range(n)]
-    gt = [src.ground_truth(i) for i in range(n)]
-    on = _right_hand_hits(src.calibration, frames, gt,
+    cal, frames, gt = bench_clip("leave", "rgbd", 7, 200)
+    on = _right_hand_hits(cal, frames, gt,
                           replace(TrackerOptions(), notip_apart_kinds=("rgbd",)), 160)
-    off = _right_hand_hits(src.calibration, frames, gt,
-                           replace(TrackerOptions(), notip_apart_frames=0), 160)
+    off = _right_hand_hits(cal, frames, gt, replace(TrackerOptions(), notip_apart_frames=0), 160)
     # RGB-D is not among the default kinds: there the 10 frames stay
-    assert _right_hand_hits(src.calibration, frames, gt, TrackerOptions(), 160) == off
+    assert _right_hand_hits(cal, frames, gt, TrackerOptions(), 160) == off
     # both are on the hand before the wave and lose it at the wave
     assert 165 in on and 165 in off
     back_on = min(i for i in on if i > 172)
@@ -91,4 +83,4 @@ def test_a_tracker_left_on_the_elbow_by_a_wave_is_let_go_sooner():
     # measured (640x480): back on the hand at frame 182 with the option, 187 without
     assert back_on <= back_off - 3
     assert len(on) >= len(off) + 3
-    assert all(i in on for i in range(back_on, n))  # and stays on it
+    assert all(i in on for i in range(back_on, 200))  # and stays on it

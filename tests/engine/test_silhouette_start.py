@@ -130,19 +130,16 @@ def _run(frames, gt, cal, options, n):
 
 @pytest.mark.slow
 def test_a_face_walking_in_turned_sideways_is_tracked_from_its_silhouette():
-    from tracker.synth import SyntheticSource
+    from ._clips import bench_clip
 
     # the bench's RGB-D `calm`, seed 11 (300 frames): the head enters at frame 51 turned
     # three-quarters; Haar first accepts a face at frame 75
-    src = SyntheticSource("calm", kind="rgbd", frames=300, seed=11)
     n = 110
-    frames = [src.render(i) for i in range(n)]
-    gt = [src.ground_truth(i) for i in range(n)]
+    cal, frames, gt = bench_clip("calm", "rgbd", 11, n)
     on = replace(TrackerOptions(), silhouette_start_frames=2)
     off = replace(TrackerOptions(), silhouette_start_frames=0)
-    entry, start, rate, skin, hands, tr, out = _run(frames, gt, src.calibration, on, n)
-    e2, start_off, rate_off, skin_off, hands_off, _, out_off = _run(frames, gt,
-                                                                    src.calibration, off, n)
+    entry, start, rate, skin, hands, tr, out = _run(frames, gt, cal, on, n)
+    e2, start_off, rate_off, skin_off, hands_off, _, out_off = _run(frames, gt, cal, off, n)
     assert entry == e2
     # measured (640x480): started 4 frames after the entry (Haar alone: 24), the head right on
     # every frame from then on

@@ -312,8 +312,9 @@ class HandFinderOptions:
                 or self.split_depth_m < 0 or self.pair_merge_frames < 0 \
                 or not set(self.split_kinds) <= {"rgbd", "stereo", "mono"}:
             raise ValueError("HandFinderOptions: two_hand_gate, two_hand_branch, "
-                             "two_hand_apart, arm_margin, split_depth_m, pair_merge_frames, cross_one_sided_frames >= 0, "
-                             "arm_reach > 0, split_kinds among 'rgbd', 'stereo', 'mono'")
+                             "two_hand_apart, arm_margin, split_depth_m, pair_merge_frames, "
+                             "cross_one_sided_frames >= 0, arm_reach > 0, split_kinds among "
+                             "'rgbd', 'stereo', 'mono'")
         if self.tip_front_m < 0 or self.tip_front_ratio < 0 \
                 or not set(self.tip_front_kinds) <= {"rgbd", "stereo"}:
             raise ValueError("HandFinderOptions: tip_front_m, tip_front_ratio >= 0, "

@@ -1206,6 +1206,7 @@ class Tracker:
         self.skin = self._skin_lut = None
         if det is not None:
             self._learn_skin_from(col, det.box)
+            self._sil_rng = None
         else:
             self.silhouette_started += 1
         self._skin_light = None  # the light the colours were learned in: read next frame

@@ -865,6 +865,16 @@ class Tracker:
                 self._silhouette_start(col, bins, fg_w, depth_w)
             return
         self._sil_pending = []
+        d = self._pick_face(col, dets, recovering, fg_ready, depth_w)
+        if d is not None:
+            self._start_head(col, small, bins, depth_w, d)
+
+    def _pick_face(self, col, dets: list[FaceDetection], recovering: bool, fg_ready: bool,
+                   depth_w) -> FaceDetection | None:
+        """Of this frame's vetted detections (:meth:`_search_faces`, non-empty), the face the
+        head starts on now, or None (none near the lost head, a face part or a detection not
+        yet confirmed)."""
+        o = self.options
         if len(dets) > 1 and o.face_skin_compete > 0:
             shares = [self.face.skin_share(col, d.box) for d in dets]
             dets = [d for d, sh in zip(dets, shares) if sh >= o.face_skin_compete * max(shares)]
@@ -878,10 +888,10 @@ class Tracker:
                 dets = []
         if not dets:
             self._pending = []
-            return
+            return None
         d = dets[0]
         if d.head is not None and not self._part_confirmed(d):
-            return  # a face part not yet seen face_part_sightings times there
+            return None  # a face part not yet seen face_part_sightings times there
         if self._pending:
             p = self._pending[-1]
             ratio = d.box[2] / max(p.box[2], 1e-9)
@@ -906,13 +916,13 @@ class Tracker:
         else:
             need = o.confirm_detections_mono
         if len(self._pending) < need:
-            return
+            return None
         if not (recovering or fg_ready):
             crops = [c for c in self._pending_crops if c is not None]
             if len(crops) < 2 or max(float(np.mean(np.abs(c - crops[0]))) for c in crops[1:]) \
                     < o.alive_change:
-                return
-        self._start_head(col, small, bins, depth_w, d)
+                return None
+        return d
 
     def _search_faces(self, col, depth_w, fg_full, fg_w, fg_ready: bool,
                       recovering: bool) -> list[FaceDetection]:
@@ -1229,15 +1239,13 @@ class Tracker:
 
     def _skin_wait(self, col, small, bins, depth_w, fg_full, fg_w, fg_ready: bool) -> None:
         """A head started from the silhouette waits for a face to learn the skin colours
-        from: each frame until then, the acquisition's own search (:meth:`_search_faces`);
-        the first face whose centre lies in the tracked head's box restarts the head on it."""
-        b = self.head.box()
-        if b is None:
-            return
-        x, y, w, h = _box_to_full(b, 1.0 / self.scale)
+        from: each frame until then, the acquisition's own search and choice
+        (:meth:`_search_faces`, :meth:`_pick_face`); the face an acquisition would have
+        started the head on restarts it there (wherever it is: the silhouette's top may have
+        been a hand raised above the head)."""
         dets = self._search_faces(col, depth_w, fg_full, fg_w, fg_ready, False)
-        dets = [d for d in dets if x <= d.centre[0] <= x + w and y <= d.centre[1] <= y + h]
-        if not dets:
+        d = self._pick_face(col, dets, False, fg_ready, depth_w) if dets else None
+        if d is None:
             return
         # the head restarts on the face as an acquisition on it would have started it (its
         # box and reference colours from the face, the skin colours, a new 3D model, the head
@@ -1247,7 +1255,7 @@ class Tracker:
         if self._sil_rng is not None:
             self.head.rng.bit_generator.state = self._sil_rng
         self.body.reset()
-        self._start_head(col, small, bins, depth_w, dets[0])
+        self._start_head(col, small, bins, depth_w, d)
 
     def _silhouette_start(self, col, bins, fg_w, depth_w) -> None:
         """(_look_for_face, a search that found no face) Start the head on the silhouette's

@@ -158,3 +158,38 @@ def test_a_face_walking_in_turned_sideways_is_tracked_from_its_silhouette():
             assert (a[j] is None) == (b[j] is None)
             if a[j] is not None and j in ("head", "left_hand", "right_hand"):
                 assert math.dist(a[j], b[j]) <= 3.0
+
+
+@pytest.mark.slow
+def test_the_first_face_restarts_the_head_wherever_it_is():
+    """The silhouette's top may be no head (a hand raised above it, waving hello): the face
+    the acquisition's search and choice would start a head on restarts it there, not only
+    a face inside the tracked box."""
+    from tracker.face import FaceDetection
+
+    from ._clips import bench_clip
+
+    cal, frames, gt = bench_clip("calm", "rgbd", 11, 60)
+    tr = Tracker(cal, TrackerOptions(), seed=0)
+    seen = {}
+    real = tr._skin_wait
+
+    def spy(*args):
+        seen["args"] = args
+        return real(*args)
+
+    tr._skin_wait = spy
+    for f in frames:
+        tr.process(f)
+    # measured: started from the silhouette at frame 55, no face found by frame 59
+    assert tr.silhouette_started == 1 and tr.skin is None and "args" in seen
+    # a face found 1.5 head heights below the tracked box, on the person (at its depth)
+    x, y, w, h = (v / tr.scale for v in tr.head.box())
+    face = (x + 0.1 * w, y + 1.5 * h + 0.1 * h, 0.8 * w, 0.8 * w)
+    tr._search_faces = lambda *a, **k: [FaceDetection(face)]
+    tr._skin_wait(*seen["args"])
+    assert tr.skin is not None  # the skin colours from that face
+    cx, cy = (v / tr.scale for v in tr.head.state.estimate[:2])
+    # the new head box hangs round the face (tracker.head.head_box_from_face)
+    assert abs(cx - (face[0] + face[2] / 2)) < 0.2 * face[2]
+    assert abs(cy - (face[1] + face[3] / 2)) < 0.6 * face[3]

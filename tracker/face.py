@@ -362,30 +362,49 @@ class FaceDetector:
         return out
 
     @staticmethod
-    def _core_hue_sat(bgr: np.ndarray, box) -> tuple[np.ndarray, np.ndarray] | None:
-        """(hue as a signed fraction of the circle, saturation) of the pixels of ``box``'s core
-        (its central 40 % each way), or ``None`` when the core lies outside the image."""
-        from .color import bgr_to_hsi
-
+    def _core(bgr: np.ndarray, box) -> np.ndarray | None:
+        """The pixels of ``box``'s core (its central 40 % each way), or ``None`` when the core
+        lies outside the image."""
         x, y, w, h = box
         H, W = bgr.shape[:2]
         core = bgr[int(max(0, y + h * 0.3)):int(min(H, y + h * 0.7)),
                    int(max(0, x + w * 0.3)):int(min(W, x + w * 0.7))]
-        if core.size == 0:
+        return core if core.size else None
+
+    @staticmethod
+    def _hsi(patch: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(hue as a signed fraction of the circle, saturation, intensity) of a BGR patch's
+        pixels."""
+        from .color import bgr_to_hsi
+
+        hsi = bgr_to_hsi(patch).reshape(-1, 3)
+        return ((hsi[:, 0] + 0.5) % 1.0) - 0.5, hsi[:, 1], hsi[:, 2]
+
+    def _core_hue_sat(self, bgr: np.ndarray, box) -> tuple[np.ndarray, np.ndarray] | None:
+        """(hue as a signed fraction of the circle, saturation) of the pixels of ``box``'s core,
+        or ``None`` when the core lies outside the image."""
+        core = self._core(bgr, box)
+        if core is None:
             return None
-        hsi = bgr_to_hsi(core).reshape(-1, 3)
-        return ((hsi[:, 0] + 0.5) % 1.0) - 0.5, hsi[:, 1]
+        hue, sat, _ = self._hsi(core)
+        return hue, sat
+
+    def sector_share(self, patch: np.ndarray, min_intensity: float = 0.0) -> float:
+        """Share of the pixels of the BGR ``patch`` whose hue and saturation lie in the skin
+        sector (``skin_hue``, ``skin_saturation``), at least ``min_intensity`` bright (HSI,
+        0-1)."""
+        o = self.options
+        if patch.size == 0:
+            return 0.0
+        hue, sat, i = self._hsi(patch)
+        return float(np.mean((hue >= o.skin_hue[0]) & (hue <= o.skin_hue[1])
+                             & (sat >= o.skin_saturation[0]) & (sat <= o.skin_saturation[1])
+                             & (i >= min_intensity)))
 
     def skin_share(self, bgr: np.ndarray, box) -> float:
-        """Share of the pixels of ``box``'s core whose hue and saturation lie in the skin
-        sector (``skin_hue``, ``skin_saturation``)."""
-        o = self.options
-        hs = self._core_hue_sat(bgr, box)
-        if hs is None:
-            return 0.0
-        hue, sat = hs
-        return float(np.mean((hue >= o.skin_hue[0]) & (hue <= o.skin_hue[1])
-                             & (sat >= o.skin_saturation[0]) & (sat <= o.skin_saturation[1])))
+        """:meth:`sector_share` of ``box``'s core (0 when it lies outside the image)."""
+        core = self._core(bgr, box)
+        return 0.0 if core is None else self.sector_share(core)
 
     def _skin_coloured(self, bgr: np.ndarray, box) -> bool:
         o = self.options

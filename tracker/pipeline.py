@@ -147,9 +147,10 @@ class TrackerOptions:
     #: in which the top of the largest person region holds a head (tracker.head
     #: .silhouette_head at its depth, a person's size below it, wholly in the image, at least
     #: silhouette_min_skin of the box of skin's hues). A face walking in turned sideways is no
-    #: Haar face for 20-30 frames. The skin colours wait for the first face the acquisition's
-    #: own search finds round the tracked head (no hand is tracked until then); the head then
-    #: restarts on that face as an acquisition would have started it. 0: off. Measured
+    #: Haar face for 20-30 frames. The skin colours wait for a face (no hand is tracked until
+    #: then): the face the acquisition's own search and choice find restarts the head as an
+    #: acquisition would have started it; a face the head's periodic re-check finds first
+    #: gives the skin colours without a restart (Tracker._recheck_head). 0: off. Measured
     #: (`bench accuracy`, seeds 7, 11, 0; docs/benchmarks.md session 11): heads >= 98 % on
     #: 29 -> 30 of 30 RGB-D rows and 28 -> 30 stereo rows (`calm` seed 11 96.2 -> 100 RGB-D,
     #: 94.9 -> 100 stereo; stereo `calm` seed 0 92.3 -> 100, acquisition 33 -> 6 frames), no
@@ -1342,23 +1343,10 @@ class Tracker:
             y0, y1 = int(max(0, (cy - hh2) * inv)), int(min(self.H, (cy + hh2) * inv))
             if x1 - x0 < 4 or y1 - y0 < 4:
                 return None
-            if self._skin_hue_share(col[y0:y1, x0:x1], o.silhouette_min_intensity) \
+            if self.face.sector_share(col[y0:y1, x0:x1], o.silhouette_min_intensity) \
                     < o.silhouette_min_skin:
                 return None
         return got
-
-    def _skin_hue_share(self, patch, min_intensity: float = 0.0) -> float:
-        """Share of ``patch``'s pixels (BGR) in the face detector's skin sector of hue and
-        saturation, at least ``min_intensity`` bright."""
-        from .color import bgr_to_hsi
-
-        fo = self.options.face
-        hsi = bgr_to_hsi(patch).reshape(-1, 3)
-        hue = ((hsi[:, 0] + 0.5) % 1.0) - 0.5
-        sat = hsi[:, 1]
-        return float(np.mean((hue >= fo.skin_hue[0]) & (hue <= fo.skin_hue[1])
-                             & (sat >= fo.skin_saturation[0]) & (sat <= fo.skin_saturation[1])
-                             & (hsi[:, 2] >= min_intensity)))
 
     def _head_box_for(self, det: FaceDetection, depth_w):
         """The head box (cx, cy, half_w, half_h; working pixels) a face detection implies:
@@ -1413,7 +1401,9 @@ class Tracker:
         self.head.adjust(c[:2], c[2:], hb.recheck_gain, hb.recheck_deadband * b[2])
         self._face_px = 2 * c[2] * inv / o.head_box_w  # the body's face_px
         if self.skin is None:
-            # a head started from the silhouette: its skin colours from its first face
+            # a head started from the silhouette whose re-check finds a face before the skin
+            # wait's search does (_skin_wait): the skin colours from it, the head kept (the
+            # first form of the silhouette start; left as measured)
             self._learn_skin_from(col, dets[j].box)
 
     def _face_box(self):
